@@ -131,11 +131,28 @@ def figure_value(key):
     return lambda wildcards: vcfg(wildcards)["figures"][key]
 
 
-def shard_runtime(wildcards):
-    """Minutes: base + per-landing estimate times the shard's landings."""
+def shard_runtime(wildcards, attempt=1):
+    """Minutes: base + per-landing estimate times the shard's landings (times the attempt: a
+    retried job, e.g. after a time-out on a slow node, asks for more)."""
     res = vcfg(wildcards)["resources"]["shard"]
     start, stop = shard_range(wildcards)
-    return int(res["runtime"] + res["runtime_per_landing"] * (stop - start) + 0.5)
+    return int(res["runtime"] + res["runtime_per_landing"] * (stop - start) + 0.5) * attempt
+
+
+# On a cluster executor (profiles/slurm) only the solves are submitted as jobs; these rules take
+# seconds and run on the submitting host (local runs are unaffected).
+localrules:
+    recording,
+    perturbations,
+    merge,
+    classify,
+    statistics,
+    fig_model,
+    fig_peak_histograms,
+    fig_posture_boxplots,
+    fig_median_stick_figures,
+    fig_reference_acl,
+    sweep,
 
 
 FIGURES = ["fig1_model", "fig2_peak_histograms", "fig3ab_posture_boxplots", "fig3cd_median_stick_figures",

@@ -30,7 +30,7 @@ rule shard:
         index_range=shard_range,
     threads: 1
     resources:
-        mem_mb=lambda w: vcfg(w)["resources"]["shard"]["mem_mb"],
+        mem_mb=lambda w, attempt: vcfg(w)["resources"]["shard"]["mem_mb"] * attempt,
         runtime=shard_runtime,
     log:
         "results/{variant}/logs/shard_{k}.log",

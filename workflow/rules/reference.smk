@@ -30,8 +30,8 @@ rule reference:
         allow_failed=study_value("allow_failed_reference"),
     threads: 1
     resources:
-        mem_mb=lambda w: vcfg(w)["resources"]["reference"]["mem_mb"],
-        runtime=lambda w: vcfg(w)["resources"]["reference"]["runtime"],
+        mem_mb=lambda w, attempt: vcfg(w)["resources"]["reference"]["mem_mb"] * attempt,
+        runtime=lambda w, attempt: vcfg(w)["resources"]["reference"]["runtime"] * attempt,
     log:
         "results/{variant}/logs/reference.log",
     benchmark:
