@@ -86,6 +86,7 @@ class LocalSlurm:
         self.cpus = len(os.sched_getaffinity(0))
         self.mem_mb = max(512, _mem_mib() - 1024)
         self.procs: dict[str, subprocess.Popen] = {}
+        self.startup_seconds = float("nan")
 
     # ------------------------------------------------------------------ set-up
     @classmethod

@@ -15,6 +15,7 @@ forever), `--slurm-init-seconds-before-status-checks 2` (the default 40 s suits 
 """
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import re
@@ -72,8 +73,20 @@ def unavailable(reason: str):
     pytest.skip(msg)
 
 
+def need_plugin():
+    if importlib.util.find_spec("snakemake_executor_plugin_slurm") is None:
+        unavailable("snakemake-executor-plugin-slurm is not installed (pip install -e '.[test]' or '.[slurm]')")
+
+
+def say(capsys, text: str) -> None:
+    """A line in the test log even when pytest captures output (CI runs `pytest -q`)."""
+    with capsys.disabled():
+        print(f"\n[slurm] {text}", flush=True)
+
+
 @pytest.fixture(scope="module")
 def cluster():
+    need_plugin()
     why = why_unavailable()
     if why:
         unavailable(why)
@@ -82,8 +95,7 @@ def cluster():
         c = LocalSlurm.start()
     except SlurmUnavailable as exc:
         unavailable(f"could not start a local cluster: {exc}")
-    print(f"\n[slurm] munged + slurmctld + slurmd up in {time.perf_counter() - t0:.1f} s "
-          f"(node {c.node}: {c.cpus} CPUs, {c.mem_mb} MB; {c.root})")
+    c.startup_seconds = time.perf_counter() - t0
     try:
         yield c
     finally:
@@ -124,6 +136,7 @@ def test_profile_settings_and_resources_from_config(tmp_path):
     """Dry run through profiles/slurm (no cluster needed): executor and array jobs set, the solve
     rules' memory and wall time from config/test.yaml, the partition from SBATCH_PARTITION, and
     HDF5 file locking switched off by the profile unless the caller set it."""
+    need_plugin()
     tree = copy_tree(tmp_path / "dry")
     env = {k: v for k, v in os.environ.items() if k not in ("HDF5_USE_FILE_LOCKING", "SBATCH_ACCOUNT")}
     env["SBATCH_PARTITION"] = "mypartition"
@@ -158,7 +171,7 @@ def test_profile_settings_and_resources_from_config(tmp_path):
 
 
 # ----------------------------------------------------------------------------- on the cluster
-def test_slurm_run_submits_the_solves_and_finishes(cluster, slurm_run):
+def test_slurm_run_submits_the_solves_and_finishes(cluster, slurm_run, capsys):
     tree, log, wall = slurm_run
     single = re.findall(r"Job \d+ has been submitted with SLURM jobid (\d+)", log)
     arrays = re.findall(r"Submitted array job with Snakemake IDs ([\d,]+) and SLURM job ID (\d+)", log)
@@ -166,10 +179,14 @@ def test_slurm_run_submits_the_solves_and_finishes(cluster, slurm_run):
     local = re.findall(r"^localrule (\w+):", log, re.M)
     ctld = cluster.controller_log()
     done = re.findall(r"_job_complete: JobId=(\S+) done", ctld)
-    print(f"\n[slurm] tiny config through profiles/slurm: {wall:.1f} s wall; sbatch calls: "
-          f"{len(single)} single job(s) {single} + {len(arrays)} array job(s) "
-          f"{[a[1] for a in arrays]} with {array_tasks} task(s); jobs completed on the controller: "
-          f"{len(done)} {done}; local rules on the submitting host: {len(local)}")
+    say(capsys, f"munged + slurmctld + slurmd up in {cluster.startup_seconds:.1f} s (node {cluster.node}: "
+                f"{cluster.cpus} CPUs, {cluster.mem_mb} MB)")
+    say(capsys, "slurmctld log:\n" + "\n".join(
+        line for line in ctld.splitlines() if re.search(r"sched: Allocate|_job_complete: .* done", line)))
+    say(capsys, f"tiny config through profiles/slurm: {wall:.1f} s wall; sbatch calls: "
+                f"{len(single)} single job(s) {single} + {len(arrays)} array job(s) "
+                f"{[a[1] for a in arrays]} with {array_tasks} task(s); jobs completed on the controller: "
+                f"{len(done)} {done}; local rules on the submitting host: {len(local)}")
     assert len(single) == 1, log[-5000:]                 # OP_ref
     assert len(arrays) == 1 and array_tasks == 2, log[-5000:]  # the 2 shards, one array job
     assert len(done) >= 3, ctld[-3000:]                  # 1 + 2 array tasks ran on the node
@@ -187,7 +204,7 @@ def test_slurm_run_submits_the_solves_and_finishes(cluster, slurm_run):
         assert "global index" in (tree / f"results/base/logs/shard_{k}.log").read_text()
 
 
-def test_slurm_results_equal_a_local_run(slurm_run, local_run):
+def test_slurm_results_equal_a_local_run(slurm_run, local_run, capsys):
     """Same perturbations, statuses, iterations and peak ACL forces per landing; same
     classification and summary."""
     from skiacl.study.store import content_hash, read_landings
@@ -213,6 +230,6 @@ def test_slurm_results_equal_a_local_run(slurm_run, local_run):
     for k in ("status", "iterations", "config_hash", "touchdown_s", "t1_s"):
         assert rb[k] == ra[k], k
     assert rb["objective"] == pytest.approx(ra["objective"], rel=1e-9)
-    print(f"\n[slurm] local run of the solves: {l_wall:.1f} s, SLURM run of everything: {s_wall:.1f} s; "
-          f"statuses {b['status'].tolist()}; landings bitwise equal: {same_bits} "
-          f"({content_hash(s_tree / 'results/base/landings.h5')[:12]})")
+    say(capsys, f"local run of the solves: {l_wall:.1f} s, SLURM run of everything: {s_wall:.1f} s; "
+                f"statuses {b['status'].tolist()}; landings bitwise equal to the local run's: {same_bits} "
+                f"(sha256 {content_hash(s_tree / 'results/base/landings.h5')[:12]})")
