@@ -45,7 +45,9 @@ versions, git commit, model parameter hash, solver settings). Provenance values 
 stored as canonical JSON text (sorted keys, no spaces). Merged files add ``merged_from`` (JSON
 list of ``[file name, index_start, index_stop]``) and ``merged_differing`` (JSON list of the
 provenance keys whose values differed between shards; those keys then hold a JSON list of the
-distinct values).
+distinct values). ``content_sha256`` is :func:`content_hash` of the file as written; the merge
+recomputes it for every shard and refuses a shard whose content no longer matches (a flipped
+byte in an unchecksummed dataset, or a value edited by hand).
 
 Files are written to ``path + ".tmp"`` in the destination directory and moved into place with
 ``os.replace``, so a reader never sees a half-written file and a failed write leaves nothing
@@ -69,13 +71,13 @@ import pandas as pd
 from ..ocp.settings import POSTURE
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "StoreError", "write_shard", "read_landings", "read_trajectory",
-           "read_provenance", "merge_shards", "content_hash", "canonical_json", "software_versions"]
+           "read_provenance", "merge_shards", "content_hash", "verify_content", "canonical_json", "software_versions"]
 
 FORMAT = "skiacl-landings"
 FORMAT_VERSION = 1
 SIDES = ("r", "l")
 RESERVED = ("format", "format_version", "index_start", "index_stop", "n_landings", "created",
-            "merged_from", "merged_differing")
+            "merged_from", "merged_differing", "content_sha256")
 STR = h5py.string_dtype("utf-8")
 
 # name -> (trailing shape key, dtype, units); the trailing shape of per-landing arrays
@@ -158,13 +160,17 @@ def _fsync(path: str) -> None:
 
 @contextlib.contextmanager
 def _atomic(path: str | os.PathLike) -> Iterator[str]:
-    """Yield a temporary name next to ``path``; on success move it to ``path``, else delete it."""
+    """Yield a temporary name next to ``path``; on success stamp its :func:`content_hash` as the
+    ``content_sha256`` attribute, fsync and move it to ``path``; on any error delete it."""
     path = os.fspath(path)
     d = os.path.dirname(os.path.abspath(path))
     os.makedirs(d, exist_ok=True)
     tmp = path + ".tmp"
     try:
         yield tmp
+        digest = content_hash(tmp)
+        with _open(tmp, "r+") as f:
+            f.attrs["content_sha256"] = digest
         _fsync(tmp)
         os.replace(tmp, path)
     except BaseException:
@@ -355,9 +361,11 @@ def _reading(path) -> Iterator[h5py.File]:
         try:
             _check_format(f, path)
             yield f
-        except (StoreError, KeyError):
+        except StoreError:
             raise
-        except (OSError, ValueError, RuntimeError) as exc:
+        except KeyError as exc:  # a dataset, group or attribute of the layout is missing
+            raise StoreError(f"{path}: not a complete {FORMAT} file (damaged or edited?): {exc}") from exc
+        except (OSError, ValueError, RuntimeError, TypeError) as exc:
             raise StoreError(f"{path}: cannot read (corrupt data?): {type(exc).__name__}: {exc}") from exc
 
 
@@ -412,15 +420,17 @@ def read_trajectory(path: str | os.PathLike, index: int) -> dict:
     """Trajectories of landing ``index`` (global): ``index``, ``status``, ``eps`` (7,) deg,
     ``t`` (N+1,) s, ``X`` (nx, N+1), ``U`` (nu, N), ``acl`` (2, N) N at the interval midpoints,
     ``binding_force`` (2, N+1) N. ``KeyError`` if the file does not hold that landing."""
+    out = None
     with _reading(path) as f:
         idx = f["landings/index"][()]
         k = int(np.searchsorted(idx, int(index)))
-        if k >= idx.size or idx[k] != int(index):
-            raise KeyError(f"{path}: no landing with index {index} (holds {idx[0]}..{idx[-1]})")
-        out = {"index": int(index), "status": f["landings/status"].asstr()[k], "eps": f["landings/eps"][k],
-               "t": f["trajectories/t"][()]}
-        for name in _TRAJ:
-            out[name] = f["trajectories"][name][k]
+        if k < idx.size and idx[k] == int(index):
+            out = {"index": int(index), "status": f["landings/status"].asstr()[k], "eps": f["landings/eps"][k],
+                   "t": f["trajectories/t"][()]}
+            for name in _TRAJ:
+                out[name] = f["trajectories"][name][k]
+    if out is None:
+        raise KeyError(f"{path}: no landing with index {index} (holds {idx[0]}..{idx[-1]})")
     return out
 
 
@@ -446,6 +456,20 @@ def content_hash(path: str | os.PathLike, groups: Sequence[str] = ("landings", "
     return h.hexdigest()
 
 
+def verify_content(path: str | os.PathLike) -> None:
+    """Raise :class:`StoreError` naming ``path`` if its ``content_sha256`` attribute (written with
+    the file) differs from the :func:`content_hash` of what it holds now. Files written before
+    the attribute existed (none stored) are not checked."""
+    with _reading(path) as f:
+        stored = _py(f.attrs.get("content_sha256"))
+    if stored is None:
+        return
+    actual = content_hash(path)
+    if actual != stored:
+        raise StoreError(f"{path}: content checksum mismatch (stored content_sha256 {stored}, the data now hash "
+                         f"to {actual}): the file was damaged or edited after it was written")
+
+
 def merge_shards(paths: Sequence[str | os.PathLike], out: str | os.PathLike, *,
                  expected_config_hash: str | None = None, expected_range: tuple[int, int] | None = None,
                  strict_keys: Sequence[str] = ("config_hash", "root_seed"),
@@ -453,7 +477,8 @@ def merge_shards(paths: Sequence[str | os.PathLike], out: str | os.PathLike, *,
     """Merge shard files into one store with the layout of a single shard.
 
     Checks, raising :class:`StoreError` naming the offending file: every shard opens and reads
-    (truncated/corrupt files, wrong format); its ``config_hash`` equals ``expected_config_hash``
+    (truncated/corrupt files, wrong format, missing datasets) and still holds the content it was
+    written with (``content_sha256``, :func:`verify_content`); its ``config_hash`` equals ``expected_config_hash``
     (default: the first shard's), and each other ``strict_keys`` attribute agrees between shards;
     its ``index`` dataset is exactly its declared ``[index_start, index_stop)``; the declared
     ranges neither overlap (duplicate indices) nor leave gaps (missing indices), and cover
@@ -466,6 +491,7 @@ def merge_shards(paths: Sequence[str | os.PathLike], out: str | os.PathLike, *,
         raise StoreError("merge_shards: no shard files given")
     infos = []
     for p in paths:
+        verify_content(p)
         with _reading(p) as f:
             attrs = {k: _py(v) for k, v in f.attrs.items()}
             for k in ("index_start", "index_stop"):
