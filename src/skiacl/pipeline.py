@@ -408,9 +408,12 @@ def run_merge(shards: Sequence[str | os.PathLike], out_h5: str | os.PathLike, *,
     log(f"merged {len(shards)} shard(s), {n} landings, into {out_h5}; content sha256 {content_hash(out_h5)}")
 
 
-def count_retried(attempts: Sequence[str]) -> int:
-    """Landings whose solve needed more than one attempt (the homotopy fallback)."""
-    return int(sum(1 for a in attempts if len([x for x in str(a).split(";") if x]) > 1))
+def count_retried(attempts: Sequence[str], status: Sequence[str] | None = None) -> int:
+    """Landings solved only after the homotopy fallback: more than one solver attempt and, when
+    ``status`` is given, a converged or acceptable result (a landing that failed after the
+    fallback is counted as failed, not as retried)."""
+    ok = [True] * len(attempts) if status is None else [str(s) in ("converged", "acceptable") for s in status]
+    return int(sum(1 for a, good in zip(attempts, ok) if good and len([x for x in str(a).split(";") if x]) > 1))
 
 
 # columns of the landing table that are wall-clock data (not reproducible): left out of the CSV
@@ -423,15 +426,21 @@ def run_classify(landings_h5: str | os.PathLike, reference_json: str | os.PathLi
     """Classify every landing (peak ACL per knee; injury prone if either exceeds ``threshold`` N;
     failed solves excluded explicitly) and write the table (CSV) and a summary (JSON: counts,
     injury-prone fraction with its Clopper-Pearson interval, converged / acceptable / failed /
-    retried counts, the reference's status, and which variant's solves were analysed)."""
+    retried counts (retried: solved only after the homotopy fallback), every failed landing with
+    its index, status, IPOPT return status and attempts (``failed_landings``), the reference's
+    status, and which variant's solves were analysed)."""
     from .study.classify import classify, summary
     from .study.store import content_hash, read_landings
     df = read_landings(landings_h5)
     c = classify(df, threshold)
     s = summary(df, threshold, confidence)
     ref = _read_json(reference_json)
+    failed = df[~c["included"].to_numpy(bool)]
     s.update({"variant": variant, "landings_from_variant": solve_source or variant,
-              "n_retried": count_retried(df["attempts"]),
+              "n_retried": count_retried(df["attempts"], df["status"]),
+              "failed_landings": [{"index": int(r["index"]), "status": str(r["status"]),
+                                   "return_status": str(r["return_status"]), "attempts": str(r["attempts"])}
+                                  for _, r in failed.iterrows()],
               "status_counts": {str(k): int(v) for k, v in df["status"].value_counts().sort_index().items()},
               "return_status_counts": {str(k): int(v) for k, v in
                                        df["return_status"].value_counts().sort_index().items()},
@@ -464,7 +473,7 @@ def run_statistics(classification_csv: str | os.PathLike, recording_json: str | 
                    outdir: str | os.PathLike, *, digits: int = 1, log: Log = _stamp) -> dict:
     """Posture variables at IGC, Table 1 (medians and quartiles per group, Mann-Whitney U) and
     Table 2 (Spearman against the peak ACL force) as CSV, Markdown and LaTeX in ``outdir``."""
-    from .study.stats import write_tables
+    from .study.stats import exclusion_note, write_tables
     df = read_classification(classification_csv)
     synthetic = bool(_read_json(recording_json).get("synthetic", False))
     pre = "SYNTHETIC demonstration data, not a finding. " if synthetic else ""
@@ -473,6 +482,7 @@ def run_statistics(classification_csv: str | os.PathLike, recording_json: str | 
                 "table2": pre + "Spearman rank correlation of the posture at initial ground contact with the "
                                 "peak ACL force."}
     paths = write_tables(df, outdir, digits=int(digits), captions=captions)
+    log(exclusion_note(df))
     log(f"wrote {', '.join(sorted(paths))} to {outdir}")
     return paths
 

@@ -12,8 +12,11 @@ without ties, else the normal approximation with tie and continuity corrections)
 Table 2: Spearman rank correlation (``scipy.stats.spearmanr``) of each variable with the peak
 ACL force ``peak_acl_max``.
 
-Only included landings (converged or acceptable) enter; a landing without initial ground
-contact (NaN posture) is dropped for that variable, and the ``note`` column says so. A group
+Only included landings (converged or acceptable) enter; the excluded ones (failed solves) are
+counted and their reasons given in every table file (:func:`exclusion_note`: columns
+``n_landings``, ``n_excluded``, ``excluded`` of the CSV, a line under the Markdown and LaTeX
+tables). A landing without initial ground contact (NaN posture) is dropped for that variable,
+and the ``note`` column says so. A group
 with fewer than 2 values (Table 1) or fewer than 3 pairs (Table 2), or constant input, gives NaN
 statistics and a note instead of an error.
 """
@@ -28,7 +31,8 @@ import numpy as np
 import pandas as pd
 
 __all__ = ["VARIABLES", "LABELS", "GROUPS", "posture_variables", "group_medians", "table1", "table2",
-           "display_table1", "display_table2", "to_markdown", "to_latex", "write_tables"]
+           "exclusions", "exclusion_note", "display_table1", "display_table2", "to_markdown", "to_latex",
+           "write_tables"]
 
 VARIABLES = ("trunk", "hip_p", "knee_p", "ankle_p", "hip_cl", "knee_cl", "ankle_cl",
              "hip_diff", "knee_diff", "ankle_diff")
@@ -150,6 +154,38 @@ def table2(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def exclusions(df: pd.DataFrame) -> dict:
+    """The landings of a classified table that the statistics leave out (not ``included``:
+    status other than converged or acceptable): ``n_landings``, ``n_included``, ``n_excluded``,
+    ``indices`` (global landing indices) and ``reasons`` (``"<status>: <return_status>"`` ->
+    count, most frequent first)."""
+    _require_classified(df)
+    inc = df["included"].astype(bool).to_numpy()
+    exc = df[~inc]
+    rs = exc["return_status"].astype(str) if "return_status" in exc else pd.Series([""] * len(exc), index=exc.index)
+    keys = [f"{st}: {r}" if r else str(st) for st, r in zip(exc["status"].astype(str), rs)]
+    counts = pd.Series(keys, dtype=object).value_counts(sort=False) if keys else pd.Series(dtype=int)
+    reasons = dict(sorted(((str(k), int(v)) for k, v in counts.items()), key=lambda kv: (-kv[1], kv[0])))
+    idx = exc["index"].astype(int).tolist() if "index" in exc else np.flatnonzero(~inc).tolist()
+    return {"n_landings": int(len(df)), "n_included": int(inc.sum()), "n_excluded": int((~inc).sum()),
+            "indices": idx, "reasons": reasons}
+
+
+def exclusion_note(df: pd.DataFrame, max_indices: int = 20) -> str:
+    """One sentence saying how many landings the statistics exclude and why, e.g.
+    ``"Excluded: 1 of 3 landings (solve not converged): failed: Infeasible_Problem_Detected (1);
+    landing index 2."``; ``"Excluded: none (all 3 landings converged or acceptable)."``"""
+    e = exclusions(df)
+    if not e["n_excluded"]:
+        return f"Excluded: none (all {e['n_landings']} landings converged or acceptable)."
+    reasons = ", ".join(f"{k} ({v})" for k, v in e["reasons"].items())
+    idx = e["indices"]
+    shown = ", ".join(map(str, idx[:max_indices])) + (f", ... ({len(idx) - max_indices} more)"
+                                                      if len(idx) > max_indices else "")
+    return (f"Excluded: {e['n_excluded']} of {e['n_landings']} landings (solve not converged): {reasons}; "
+            f"landing ind{'ices' if len(idx) > 1 else 'ex'} {shown}.")
+
+
 # ----------------------------------------------------------------------------- presentation
 def _fmt_p(p: float) -> str:
     if not np.isfinite(p):
@@ -217,15 +253,18 @@ def _latex_escape(s: str) -> str:
 
 
 def to_latex(table: pd.DataFrame, floatfmt: str = "{:.4g}", caption: str | None = None,
-             label: str | None = None) -> str:
+             label: str | None = None, note: str | None = None) -> str:
     """A DataFrame as a LaTeX ``tabular`` (wrapped in a ``table`` float when a caption or label is
-    given); plain ``\\hline`` rules, special characters escaped, no packages needed."""
+    given); plain ``\\hline`` rules, special characters escaped, no packages needed. ``note`` is
+    set in small type under the tabular."""
     spec = "l" + "r" * (len(table.columns) - 1)
     body = [r"\begin{tabular}{" + spec + "}", r"\hline",
             " & ".join(_latex_escape(str(c)) for c in table.columns) + r" \\", r"\hline"]
     for row in table.itertuples(index=False):
         body.append(" & ".join(_latex_escape(_cell(x, floatfmt)) for x in row) + r" \\")
     body += [r"\hline", r"\end{tabular}"]
+    if note:
+        body += [r"\par\smallskip{\footnotesize " + _latex_escape(note) + "}"]
     if caption is None and label is None:
         return "\n".join(body) + "\n"
     out = [r"\begin{table}[htbp]", r"\centering"]
@@ -250,17 +289,22 @@ def write_tables(df: pd.DataFrame, outdir: str | os.PathLike, *, digits: int = 1
                  captions: Mapping[str, str] | None = None) -> dict[str, Path]:
     """Compute Tables 1 and 2 of a classified landing table and write, each atomically,
     ``table1.csv`` / ``table2.csv`` (full numbers), ``.md`` and ``.tex`` (formatted as printed)
-    into ``outdir``. ``captions`` may give LaTeX captions for ``table1``/``table2``. Returns
+    into ``outdir``. Every file says how many landings were excluded and why
+    (:func:`exclusion_note`; CSV columns ``n_landings``, ``n_excluded``, ``excluded``).
+    ``captions`` may give LaTeX captions for ``table1``/``table2``. Returns
     ``{"table1.csv": path, ...}``."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     captions = dict(captions or {})
     t1, t2 = table1(df), table2(df)
+    exc, note = exclusions(df), exclusion_note(df)
     shown = {"table1": (t1, display_table1(t1, digits)), "table2": (t2, display_table2(t2))}
     paths = {}
     for name, (raw, disp) in shown.items():
-        texts = {"csv": raw.to_csv(index=False, float_format="%.10g"), "md": to_markdown(disp),
-                 "tex": to_latex(disp, caption=captions.get(name), label=f"tab:{name}" if name in captions else None)}
+        raw = raw.assign(n_landings=exc["n_landings"], n_excluded=exc["n_excluded"], excluded=note)
+        texts = {"csv": raw.to_csv(index=False, float_format="%.10g"), "md": to_markdown(disp) + "\n" + note + "\n",
+                 "tex": to_latex(disp, caption=captions.get(name), label=f"tab:{name}" if name in captions else None,
+                                 note=note)}
         for ext, text in texts.items():
             p = outdir / f"{name}.{ext}"
             _write_text(p, text)
