@@ -36,6 +36,7 @@ from .config import canonical_json
 
 __all__ = ["THREAD_VARIABLES", "limit_threads", "job_environment", "deep_merge", "canonical",
            "variant_configs", "shard_ranges", "reference_config", "shard_config", "recording_is_synthetic",
+           "check_recordings",
            "run_recording", "run_reference", "run_perturbations", "run_shard", "run_merge", "run_classify",
            "run_statistics", "run_fig_model", "run_fig_peak_histograms", "run_fig_posture_boxplots",
            "run_fig_median_stick_figures", "run_fig_reference_acl", "run_sweep", "count_retried",
@@ -174,6 +175,30 @@ def recording_is_synthetic(path: str | os.PathLike) -> bool:
         return bool(json.loads(side.read_text(encoding="utf-8")).get("synthetic", False))
     except (OSError, ValueError, AttributeError):
         return False
+
+
+def check_recordings(variants: Mapping[str, Mapping]) -> None:
+    """Validate the recording of every study variant now, as its recording rule will
+    (``skiacl.data.load_recording`` with the mesh step, the model's ranges of motion and the
+    record length the ocp horizon needs). Called when the workflow is parsed, so a bad recording
+    stops even ``snakemake -n`` before any job runs. Raises ``RecordingError`` (a ``ValueError``)
+    naming the config key, the file and, from the loader, the column and the row."""
+    from .data import RecordingError
+    seen = set()
+    for name, cfg in variants.items():
+        key = canonical_json([cfg["recording"], cfg["ocp"]["mesh_step"], _recording_window(cfg["ocp"]),
+                              cfg["model_parameters"], cfg["model_overrides"]])
+        if key in seen:
+            continue
+        seen.add(key)
+        label = "config" if name == "base" else f"config (sweep variant {name!r})"
+        path = cfg["recording"]["path"]
+        try:
+            _load_recording(cfg)
+        except FileNotFoundError as exc:
+            raise RecordingError(f"{label}: recording.path = {str(path)!r}: {exc}") from None
+        except RecordingError as exc:
+            raise RecordingError(f"{label}: recording.path = {str(path)!r}: {exc}") from None
 
 
 def _sha256(path: str | os.PathLike) -> str:

@@ -7,12 +7,16 @@ from snakemake.utils import validate
 import skiacl
 from skiacl.config import config_hash, load_model_params, validate_against_schema
 from skiacl import pipeline
+from skiacl.studyconfig import validate_config_files
 
 
 SCHEMA = "../../config/schema/config.schema.yaml"  # relative to this file
 
-# 1. Every problem at once, one line each, naming the dotted key ("config: study.n = 0: expected a
-#    number >= 1"). 2. Snakemake's validate fills the schema's defaults in.
+# 0. Each config file on its own (config/config.yaml and every --configfile), so that a problem
+#    names the file that holds it ("config/mine.yaml: study.n = 0: expected a number >= 1").
+# 1. The merged config (with any --config overrides): every problem at once, one line each,
+#    naming the dotted key. 2. Snakemake's validate fills the schema's defaults in.
+validate_config_files(workflow.configfiles, workflow.source_path(SCHEMA))
 validate_against_schema(config, workflow.source_path(SCHEMA), "config")
 validate(config, SCHEMA)
 
@@ -36,6 +40,11 @@ for _name, _cfg in VARIANTS.items():
     if _name != "base":
         MODEL_HASHES[_name] = config_hash(load_model_params(_cfg["model_parameters"],
                                                             overrides=_cfg["model_overrides"]))
+
+# Every variant's recording is validated now, as its recording rule will: a bad file stops the
+# workflow (even `snakemake -n`) before any job runs, naming the config key, the file, the column
+# and the row. (numpy and pandas, which the loader needs, are imported by Snakemake anyway.)
+pipeline.check_recordings(VARIANTS)
 
 # Report captions say SYNTHETIC when the recording's side-car says so (the recording rule
 # validates the recording itself; this only reads the flag).
