@@ -2,6 +2,8 @@
 
     python -m skiacl model-info [--model config/model.yaml]
     python -m skiacl solve-reference [--config config/config.yaml] [--recording PATH] --out FILE
+    python -m skiacl solve-landing --config config/test.yaml --index 2 [--print-level 5]
+                                   [--variant base] [--results results]
 """
 from __future__ import annotations
 
@@ -63,6 +65,47 @@ def cmd_solve_reference(args) -> int:
     return 0 if ref.record.ok else 3
 
 
+def _summary_lines(res, stored: dict | None, stored_from: str | None) -> list[str]:
+    """Human-readable summary of a re-solved landing, compared with the stored result."""
+    import numpy as np
+
+    from .ocp.settings import POSTURE
+    rec, an = res.record, res.record.analysis
+    out = [f"landing {res.index}: {rec.status} ({rec.return_status}), {rec.iterations} iterations, "
+           f"{rec.wall_seconds:.1f} s; attempts {';'.join(rec.attempts) or '(none: the solver raised)'}",
+           f"  objective {float(rec.objective)!r}, max dynamics residual {rec.max_violation:.3g}, "
+           f"bound violation {rec.bound_violation:.3g}",
+           f"  initial ground contact {an.touchdown:.4f} s; peak ACL force R {an.peak_acl[0]:.1f} N "
+           f"({an.peak_time_after_igc[0] * 1e3:.0f} ms after IGC), L {an.peak_acl[1]:.1f} N "
+           f"({an.peak_time_after_igc[1] * 1e3:.0f} ms)",
+           "  posture at IGC (deg): " + ", ".join(f"{p} {an.igc_posture[p]:.2f}" for p in POSTURE)]
+    if stored is None:
+        out.append("  not in the results store yet (its shard has not finished)")
+        return out
+    same = (stored["status"] == rec.status and int(stored["iterations"]) == rec.iterations
+            and np.array_equal([stored["objective"], stored["peak_acl_r"], stored["peak_acl_l"]],
+                               [rec.objective, an.peak_acl[0], an.peak_acl[1]], equal_nan=True))
+    out.append(f"  stored in {stored_from}: {stored['status']} ({stored['return_status']}), "
+               f"{int(stored['iterations'])} iterations, objective {float(stored['objective'])!r}, peak ACL R "
+               f"{stored['peak_acl_r']:.1f} N, L {stored['peak_acl_l']:.1f} N; attempts {stored['attempts']}")
+    out.append("  this solve reproduces the stored result exactly (status, iterations, objective, peaks)" if same
+               else "  this solve DIFFERS from the stored result")
+    return out
+
+
+def cmd_solve_landing(args) -> int:
+    """Re-solve one landing of the study by its global index with IPOPT's full output; writes nothing."""
+    from .pipeline import limit_threads
+    limit_threads(1)  # as in the shard jobs, before numpy and casadi are loaded
+    from .pipeline import solve_landing
+    from .studyconfig import load_workflow_config
+    cfg = load_workflow_config(args.config or (), base=args.base_config)
+    res, stored, paths = solve_landing(cfg, args.index, variant=args.variant, results=args.results,
+                                       print_level=args.print_level, log=_log)
+    print("\n".join(_summary_lines(res, stored, paths["stored"])), flush=True)
+    return 0 if res.record.ok else 3
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="skiacl", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -75,12 +118,26 @@ def main(argv: list[str] | None = None) -> int:
     b.add_argument("--out", required=True, type=Path)
     b.add_argument("--verbose", action="store_true", help="print IPOPT's iteration log")
     b.set_defaults(func=cmd_solve_reference)
+    c = sub.add_parser("solve-landing", help="re-solve one landing of the study by index, with IPOPT's output "
+                                             "(debugging; writes nothing)")
+    c.add_argument("--config", nargs="+", default=None, metavar="FILE",
+                   help="config file(s) merged over config/config.yaml, as with snakemake --configfile")
+    c.add_argument("--base-config", default="config/config.yaml", help=argparse.SUPPRESS)
+    c.add_argument("--index", type=int, required=True, help="global landing index (0-based)")
+    c.add_argument("--variant", default="base", help="study variant (base or a sweep entry)")
+    c.add_argument("--results", default="results", type=Path, help="the workflow's results directory")
+    c.add_argument("--print-level", type=int, default=5, choices=range(0, 13), metavar="0..12",
+                   help="IPOPT print_level (default 5: the iteration log)")
+    c.set_defaults(func=cmd_solve_landing)
     args = p.parse_args(argv)
     try:
         return args.func(args)
-    except ValueError as exc:  # configuration and data errors: one clear line, no traceback
-        print(f"skiacl: error: {exc}", file=sys.stderr)
-        return 2
+    except Exception as exc:  # configuration, data and results-file errors: one clear line, no traceback
+        store = sys.modules.get("skiacl.study.store")  # not imported here: numpy must wait for the thread limits
+        if isinstance(exc, ValueError) or (store is not None and isinstance(exc, store.StoreError)):
+            print(f"skiacl: error: {exc}", file=sys.stderr)
+            return 2
+        raise
 
 
 if __name__ == "__main__":

@@ -36,7 +36,7 @@ from .config import canonical_json
 
 __all__ = ["THREAD_VARIABLES", "limit_threads", "job_environment", "deep_merge", "canonical",
            "variant_configs", "shard_ranges", "reference_config", "shard_config", "recording_is_synthetic",
-           "check_recordings",
+           "check_recordings", "solve_landing",
            "run_recording", "run_reference", "run_perturbations", "run_shard", "run_merge", "run_classify",
            "run_statistics", "run_fig_model", "run_fig_peak_histograms", "run_fig_posture_boxplots",
            "run_fig_median_stick_figures", "run_fig_reference_acl", "run_sweep", "count_retried",
@@ -386,25 +386,32 @@ def _perturbations_for(csv: str | os.PathLike, start: int, stop: int, seed: int,
     return eps
 
 
+def _perturbed_problem(cfg: Mapping, reference_h5: str | os.PathLike, *, print_level: int | None = None,
+                       log: Log = _stamp):
+    """OP_per of a study (``cfg`` is :func:`shard_config`) around its reference, built as every
+    shard job builds it (also used by :func:`solve_landing`); ``print_level`` overrides IPOPT's."""
+    from .ocp import OcpSettings, PerturbedProblem
+    from .ocp.io import load_reference
+    settings = OcpSettings.from_dict(cfg["ocp"])
+    if print_level is not None:
+        settings.ipopt_per = {**settings.ipopt_per, "print_level": int(print_level)}
+    return PerturbedProblem(_model(cfg), load_reference(reference_h5), settings, log=log)
+
+
 def run_shard(out_h5: str | os.PathLike, reference_h5: str | os.PathLike, perturbations_csv: str | os.PathLike,
               cfg: Mapping, *, start: int, stop: int, extra_provenance: Mapping | None = None,
               log: Log = _stamp) -> list:
     """Solve OP_per for the landings [start, stop): OP_per is built once for the reference, then
     each landing is solved from its perturbation; a failed solve is stored with its status. Writes
     one HDF5 shard (``skiacl.study.store.write_shard``, atomic). ``cfg`` is :func:`shard_config`."""
-    from .ocp import OcpSettings, PerturbedProblem
-    from .ocp.io import load_reference
     from .provenance import provenance
     from .study.store import software_versions, write_shard
 
     start, stop = int(start), int(stop)
     study = cfg["study"]
     eps = _perturbations_for(perturbations_csv, start, stop, study["seed"], study["sd_deg"])
-    model = _model(cfg)
-    ref = load_reference(reference_h5)
-    settings = OcpSettings.from_dict(cfg["ocp"])
     t0 = time.perf_counter()
-    problem = PerturbedProblem(model, ref, settings, log=log)
+    problem = _perturbed_problem(cfg, reference_h5, log=log)
     log(f"OP_per built in {time.perf_counter() - t0:.1f} s; solving landings [{start}, {stop})")
     results, n = [], stop - start
     for k, i in enumerate(range(start, stop)):
@@ -431,6 +438,83 @@ def run_merge(shards: Sequence[str | os.PathLike], out_h5: str | os.PathLike, *,
     from .study.store import content_hash, merge_shards
     merge_shards(list(shards), out_h5, expected_config_hash=expected_config_hash, expected_range=(0, int(n)))
     log(f"merged {len(shards)} shard(s), {n} landings, into {out_h5}; content sha256 {content_hash(out_h5)}")
+
+
+def _first_variant_with_same(variants: Mapping[str, Mapping], name: str, key: Callable[[str], str]) -> str:
+    """The first variant (in order, base first) whose ``key`` equals that of ``name`` (the rule of
+    ``workflow/rules/common.smk``: such variants share one reference or one set of solves)."""
+    target = key(name)
+    return next(v for v in variants if key(v) == target)
+
+
+def solve_landing(config: Mapping, index: int, *, variant: str = "base", results: str | os.PathLike = "results",
+                  print_level: int = 5, log: Log = _stamp) -> tuple[Any, dict | None, dict]:
+    """Solve OP_per again for landing ``index`` of a finished (or partly run) study, for
+    debugging, with IPOPT's ``print_level`` (5: the full iteration log on stdout). Nothing is
+    written. ``config`` is the validated workflow config (e.g.
+    :func:`skiacl.studyconfig.load_workflow_config`), ``results`` the workflow's results directory.
+
+    Uses exactly what the shard job used: the variant's ``reference.h5`` (refused if it was
+    solved for another configuration), its perturbation (``perturbations.csv`` when present,
+    checked against a fresh draw of ``SeedSequence(seed, spawn_key=(index,))``) and the same ocp
+    settings. Returns the ``LandingResult``, the stored row of ``landings.h5`` (or of the
+    landing's shard) as a dict (``None`` if not solved yet) and a dict of the paths used."""
+    import h5py
+    import numpy as np
+
+    from . import __version__
+    from .config import config_hash, load_model_params
+    from .ocp.settings import POSTURE
+    from .study.perturbations import perturbation
+    from .study.store import read_landings
+
+    variants = variant_configs(config)
+    if variant not in variants:
+        raise ValueError(f"no study variant {variant!r} (the config has {', '.join(variants)})")
+    hashes = {v: config_hash(load_model_params(c["model_parameters"], overrides=c["model_overrides"]))
+              for v, c in variants.items()}
+    cfg = shard_config(variants[variant], hashes[variant], __version__)
+    n, seed, sd = int(cfg["study"]["n"]), int(cfg["study"]["seed"]), cfg["study"]["sd_deg"]
+    index = int(index)
+    if not 0 <= index < n:
+        raise ValueError(f"landing index {index} is outside the study's range 0..{n - 1} (study.n = {n})")
+    ref_key = lambda v: config_hash(reference_config(variants[v], hashes[v], __version__))  # noqa: E731
+    sol_key = lambda v: config_hash(shard_config(variants[v], hashes[v], __version__))  # noqa: E731
+    ref_src = _first_variant_with_same(variants, variant, ref_key)
+    sol_src = _first_variant_with_same(variants, variant, sol_key)
+    root = Path(results)
+    ref_h5 = root / ref_src / "reference.h5"
+    if not ref_h5.is_file():
+        raise ValueError(f"{ref_h5}: no reference solution; run the workflow first (its reference rule)")
+    with h5py.File(ref_h5, "r") as f:
+        ref_hash = f.attrs.get("config_hash")
+    if ref_hash != ref_key(variant):
+        raise ValueError(f"{ref_h5} was solved for another configuration (config_hash {ref_hash}, this config "
+                         f"has {ref_key(variant)}): rerun the workflow with this config first")
+    csv = root / variant / "perturbations.csv"
+    if csv.is_file():
+        eps = _perturbations_for(csv, index, index + 1, seed, sd)[0]
+    else:
+        eps = perturbation(seed, index, sd)
+    stored, stored_from = None, None
+    k = next((j for j, (a, b) in enumerate(shard_ranges(n, variants[sol_src]["study"]["shard_size"]))
+              if a <= index < b), None)
+    for cand in (root / sol_src / "landings.h5", root / sol_src / "shards" / f"shard_{k}.h5"):
+        if cand.is_file():
+            df = read_landings(cand)
+            rows = df[df["index"] == index]
+            if len(rows):
+                stored, stored_from = rows.iloc[0].to_dict(), cand
+                break
+    log(f"landing {index} of variant {variant!r}: reference {ref_h5}, perturbation (deg) "
+        + ", ".join(f"{p} {v:.4g}" for p, v in zip(POSTURE, eps)))
+    problem = _perturbed_problem(cfg, ref_h5, print_level=print_level, log=log)
+    log(f"solving landing {index} (IPOPT print_level {int(print_level)})")
+    sys.stdout.flush()
+    res = problem.solve(np.asarray(eps, float), index=index)
+    sys.stdout.flush()
+    return res, stored, {"reference": str(ref_h5), "perturbations": str(csv) if csv.is_file() else None,
+                         "stored": str(stored_from) if stored_from else None}
 
 
 def count_retried(attempts: Sequence[str], status: Sequence[str] | None = None) -> int:
