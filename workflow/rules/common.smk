@@ -41,9 +41,9 @@ for _name, _cfg in VARIANTS.items():
         MODEL_HASHES[_name] = config_hash(load_model_params(_cfg["model_parameters"],
                                                             overrides=_cfg["model_overrides"]))
 
-# Every variant's recording is validated now, as its recording rule will: a bad file stops the
-# workflow (even `snakemake -n`) before any job runs, naming the config key, the file, the column
-# and the row. (numpy and pandas, which the loader needs, are imported by Snakemake anyway.)
+# Every variant's recording is validated now, with the checks of its recording job, so that a bad
+# file stops the workflow (even `snakemake -n`) before any job runs, naming the config key, the
+# file, the column and the row. (numpy and pandas, which the loader needs, Snakemake imports anyway.)
 pipeline.check_recordings(VARIANTS)
 
 # Report captions say SYNTHETIC when the recording's side-car says so (the recording rule
