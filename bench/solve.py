@@ -1,75 +1,196 @@
-"""Benchmark of the optimal-control solves: OP_ref once, OP_per for a seeded set of perturbations.
+"""Benchmark of the optimal-control solves: OP_per over a seeded set of perturbed landings.
 
-Prints and saves (bench/results/solve.json) the median and 90th-percentile wall time per OP_per
-solve, iterations, converged fraction and IPOPT's time split (function evaluations vs the rest,
-mostly the linear solver). One core: run with OMP_NUM_THREADS=1.
+Prints and saves (JSON) per variant: median and 90th-percentile wall time per OP_per solve,
+iterations, converged fraction, IPOPT's time split (NLP function evaluations vs the rest, mostly
+MUMPS), the per-study set-up (OP_per(0), builds) and the peak resident memory of the solving
+process. One thread per process (OMP/OpenBLAS pinned to 1 before numpy and casadi load).
 
-    python bench/solve.py [--config config/config.yaml] [--n 20] [--seed 1]
+    python bench/solve.py [--config config/paper.yaml] [--reference results/paper/reference.h5]
+                          [--n 50] [--seed 1] [--compare] [--workers 2 --throughput-n 4]
+
+--reference reuses a solved OP_ref (its stored settings must match the config's mesh); without it
+OP_ref is solved first and timed. --compare also solves the first `--compare-n` landings with the
+first working version's OP_per settings (warm start from OP_ref's trajectory, primal only, the
+perturbation as a linear ramp: ``warm_start_from: reference, per_guess: ramp``) and reports the
+speed-up ratio on the same landings. --workers 2 measures throughput: one process solving
+`--throughput-n` landings, then two processes each solving the same landings at the same time.
 """
 from __future__ import annotations
 
-import argparse
-import json
 import os
-import time
-from pathlib import Path
 
-import numpy as np
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_v] = "1"
 
-from skiacl.data import load_recording
-from skiacl.model import SkierModel
-from skiacl.ocp import OcpSettings, PerturbedProblem, TrackingData, solve_reference
-from skiacl.provenance import package_versions
-from skiacl.study.perturbations import draw_perturbations
-from skiacl.studyconfig import load_study_config
+import argparse  # noqa: E402
+import copy  # noqa: E402
+import json  # noqa: E402
+import multiprocessing as mp  # noqa: E402
+import resource  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 PAPER_SD = {"trunk": 9.2, "hip": 9.4, "knee": 8.7, "ankle": 5.2}  # deg, Barone et al. 1999 via the paper
+FIRST_VERSION = {"warm_start_from": "reference", "per_guess": "ramp"}
 
 
-def main() -> dict:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--config", default=None)
-    ap.add_argument("--n", type=int, default=20)
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "solve.json"))
-    args = ap.parse_args()
-    cfg = load_study_config(args.config)
+def _peak_rss_mib() -> float:
+    """Peak resident set size of this process (MiB; Linux reports KiB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _load(config: str | None, reference: str | None):
+    from skiacl.data import load_recording
+    from skiacl.model import SkierModel
+    from skiacl.ocp import OcpSettings, TrackingData, solve_study_reference
+    from skiacl.ocp.io import load_reference
+    from skiacl.studyconfig import load_study_config
+
+    cfg = load_study_config(config)
     s = OcpSettings.from_dict(cfg["ocp"])
     model = SkierModel.from_config(cfg["model_parameters"], cfg["model_overrides"])
-    rec = load_recording(cfg["recording"]["path"], mesh_step=s.mesh_step)
+    info = {}
+    if reference:
+        ref = load_reference(reference)
+        if not np.isclose(ref.mesh.steps.max(), s.mesh_step, rtol=0.05):
+            raise SystemExit(f"{reference}: mesh step {ref.mesh.steps.max()} s, config {s.mesh_step} s")
+        info = {"reference_file": reference, "status": ref.record.status, "iterations": ref.record.iterations,
+                "solve_seconds": ref.record.wall_seconds}
+    else:
+        rec = load_recording(cfg["recording"]["path"], mesh_step=s.mesh_step)
+        t0 = time.perf_counter()
+        ref = solve_study_reference(model, TrackingData.from_recording(rec), s)
+        info = {"status": ref.record.status, "iterations": ref.record.iterations,
+                "solve_seconds": ref.record.wall_seconds, "build_seconds": ref.build_seconds,
+                "total_seconds": time.perf_counter() - t0, "rms_error": ref.rms_error, "timing": ref.record.timing}
+    return cfg, s, model, ref, info
+
+
+def _row(i: int, r) -> dict:
+    return {"index": i, "status": r.status, "return_status": r.return_status, "iterations": r.iterations,
+            "wall_seconds": r.wall_seconds, "timing": r.timing, "max_violation": r.max_violation,
+            "objective": r.objective, "attempts": list(r.attempts),
+            "peak_acl": [float(v) for v in r.analysis.peak_acl]}
+
+
+def solve_variant(model, ref, s, eps: np.ndarray, indices, label: str, base=None) -> dict:
+    """Build OP_per with settings ``s`` (OP_per(0) solved here unless ``base``) and solve the landings."""
+    from skiacl.ocp import PerturbedProblem, solve_base
     t0 = time.perf_counter()
-    ref = solve_reference(model, TrackingData.from_recording(rec), s)
-    ref_total = time.perf_counter() - t0
-    prob = PerturbedProblem(model, ref, s)
-    eps = draw_perturbations(args.seed, args.n, PAPER_SD)
+    if s.warm_start_from == "op_per_0" and base is None:
+        base = ref.base or solve_base(model, ref, s)
+    setup_base = time.perf_counter() - t0
+    prob = PerturbedProblem(model, ref, s, base=base)
     rows = []
-    for i, e in enumerate(eps):
-        r = prob.solve(e, index=i, log=print).record
-        rows.append({"index": i, "status": r.status, "return_status": r.return_status, "iterations": r.iterations,
-                     "wall_seconds": r.wall_seconds, "timing": r.timing, "max_violation": r.max_violation,
-                     "peak_acl": [float(v) for v in r.analysis.peak_acl]})
+    for i in indices:
+        r = prob.solve(eps[i], index=int(i), log=lambda m: print(f"[{label}] {m}", flush=True)).record
+        rows.append(_row(int(i), r))
     wall = np.array([r["wall_seconds"] for r in rows])
     ok = np.array([r["status"] in ("converged", "acceptable") for r in rows])
     fn = np.array([r["timing"].get("function_seconds", np.nan) for r in rows])
-    out = {
-        "benchmark": "solve", "versions": package_versions(), "cpu_count": os.cpu_count(),
-        "omp_num_threads": os.environ.get("OMP_NUM_THREADS"), "config": cfg["ocp"],
-        "reference": {"status": ref.record.status, "iterations": ref.record.iterations,
-                      "solve_seconds": ref.record.wall_seconds, "build_seconds": ref.build_seconds,
-                      "total_seconds": ref_total, "rms_error": ref.rms_error, "timing": ref.record.timing},
-        "op_per_build_seconds": prob.tr.build_seconds,
-        "n": args.n, "seed": args.seed, "sd_deg": PAPER_SD,
-        "median_wall_seconds": float(np.median(wall)), "p90_wall_seconds": float(np.percentile(wall, 90)),
-        "median_iterations": float(np.median([r["iterations"] for r in rows])),
-        "converged_fraction": float(ok.mean()),
-        "function_eval_share": float(np.nansum(fn) / wall.sum()),
-        "landings": rows,
-    }
-    print(json.dumps({k: v for k, v in out.items() if k != "landings"}, indent=2))
+    return {"label": label, "settings": {k: getattr(s, k) for k in ("warm_start_from", "per_guess", "homotopy_steps")},
+            "ipopt": s.ipopt_options(True, warm=s.warm_start_from == "op_per_0"),
+            "op_per_0_seconds": setup_base if base is not None else 0.0,
+            "op_per_0_iterations": None if base is None else base.iterations,
+            "build_seconds": prob.tr.build_seconds, "n": len(rows),
+            "median_wall_seconds": float(np.median(wall)), "p90_wall_seconds": float(np.percentile(wall, 90)),
+            "mean_wall_seconds": float(wall.mean()), "max_wall_seconds": float(wall.max()),
+            "median_iterations": float(np.median([r["iterations"] for r in rows])),
+            "converged_fraction": float(ok.mean()),
+            "statuses": {k: int(sum(r["status"] == k for r in rows)) for k in ("converged", "acceptable", "failed")},
+            "retried": int(sum(any(a.startswith("homotopy") for a in r["attempts"]) for r in rows)),
+            "function_eval_share": float(np.nansum(fn) / wall.sum()),
+            "peak_rss_mib": _peak_rss_mib(), "landings": rows}, base
+
+
+def _worker(args) -> dict:
+    config, reference, indices, seed = args
+    _, s, model, ref, _ = _load(config, reference)
+    eps = _draw(seed, max(indices) + 1)
+    t0 = time.perf_counter()
+    out, _ = solve_variant(model, ref, s, eps, indices, f"worker{os.getpid()}", base=ref.base)
+    out["elapsed_seconds"] = time.perf_counter() - t0
+    return out
+
+
+def _draw(seed: int, n: int) -> np.ndarray:
+    from skiacl.study.perturbations import draw_perturbations
+    return draw_perturbations(seed, n, PAPER_SD)
+
+
+def throughput(config, reference, n: int, seed: int) -> dict:
+    """Landings per hour with one worker process and with two at once (same landings each)."""
+    ctx = mp.get_context("spawn")
+    idx = list(range(n))
+    t0 = time.perf_counter()
+    with ctx.Pool(1) as pool:
+        one = pool.map(_worker, [(config, reference, idx, seed)])
+    t1 = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    with ctx.Pool(2) as pool:
+        two = pool.map(_worker, [(config, reference, idx, seed)] * 2)
+    t2 = time.perf_counter() - t0
+    solve1 = sum(w["elapsed_seconds"] for w in one)
+    solve2 = max(w["elapsed_seconds"] for w in two)
+    return {"landings_per_worker": n, "one_worker_seconds": t1, "two_workers_seconds": t2,
+            "one_worker_solve_seconds": solve1, "two_workers_solve_seconds": solve2,
+            "throughput_ratio": (2 * n / solve2) / (n / solve1),
+            "throughput_ratio_incl_setup": (2 * n / t2) / (n / t1),
+            "peak_rss_mib_per_worker": [w["peak_rss_mib"] for w in one + two],
+            "iterations_identical": [r["iterations"] for r in one[0]["landings"]]
+            == [r["iterations"] for r in two[0]["landings"]] == [r["iterations"] for r in two[1]["landings"]]}
+
+
+def main() -> dict:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--config", default=None)
+    ap.add_argument("--reference", default=None, help="solved OP_ref (HDF5) to reuse")
+    ap.add_argument("--n", type=int, default=20)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--compare", action="store_true", help="also run the first version's settings")
+    ap.add_argument("--compare-n", type=int, default=10)
+    ap.add_argument("--workers", type=int, default=1, choices=(1, 2))
+    ap.add_argument("--throughput-n", type=int, default=4)
+    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "solve.json"))
+    args = ap.parse_args()
+    from skiacl.provenance import package_versions
+    cfg, s, model, ref, ref_info = _load(args.config, args.reference)
+    eps = _draw(args.seed, args.n)
+    out = {"benchmark": "solve", "versions": package_versions(), "cpu_count": os.cpu_count(),
+           "threads_per_process": 1, "config_file": args.config, "ocp": cfg["ocp"],
+           "mesh": ref.mesh.sub(ref.k1).describe(), "reference": ref_info,
+           "n": args.n, "seed": args.seed, "sd_deg": PAPER_SD}
+    tuned, base = solve_variant(model, ref, s, eps, range(args.n), "tuned")
+    out["tuned"] = tuned
+    for k in ("median_wall_seconds", "p90_wall_seconds", "median_iterations", "converged_fraction",
+              "function_eval_share", "peak_rss_mib"):
+        out[k] = tuned[k]
+    if args.compare:
+        first_s = copy.deepcopy(s)
+        for k, v in FIRST_VERSION.items():
+            setattr(first_s, k, v)
+        m = min(args.compare_n, args.n)
+        first, _ = solve_variant(model, ref, first_s, eps, range(m), "first")
+        out["first"] = first
+        same = [r["wall_seconds"] for r in tuned["landings"][:m]]
+        out["compare"] = {"landings": m, "first_total_seconds": sum(r["wall_seconds"] for r in first["landings"]),
+                          "tuned_total_seconds": float(sum(same)),
+                          "tuned_total_incl_op_per_0_seconds": float(sum(same)) + tuned["op_per_0_seconds"],
+                          "speedup_total": sum(r["wall_seconds"] for r in first["landings"]) / float(sum(same)),
+                          "speedup_median": first["median_wall_seconds"] / float(np.median(same)),
+                          "first_median_iterations": first["median_iterations"],
+                          "tuned_median_iterations": float(np.median([r["iterations"] for r in tuned["landings"][:m]]))}
+    if args.workers == 2:
+        if args.reference is None:
+            raise SystemExit("--workers 2 needs --reference (each worker loads it)")
+        out["throughput"] = throughput(args.config, args.reference, args.throughput_n, args.seed)
+    print(json.dumps({k: v for k, v in out.items() if k not in ("tuned", "first")}, indent=2, default=str))
     dest = Path(args.out)
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = dest.with_name(dest.name + ".tmp")
-    tmp.write_text(json.dumps(out, indent=2) + "\n")
+    tmp.write_text(json.dumps(out, indent=2, default=str) + "\n")
     os.replace(tmp, dest)
     return out
 

@@ -21,6 +21,7 @@ def cheap_reference():
     model = SkierModel.from_config(None)
     s = OcpSettings.from_dict({"mesh_step": 0.02, "mesh_fine_step": None, "reference_before_touchdown": 0.12,
                                "reference_after_touchdown": 0.06, "homotopy_steps": 2,
+                               "warm_start_from": "reference",
                                "ipopt": {"max_iter": 15, "print_level": 0}})
     data = TrackingData.from_recording(load_recording(RECORDING))
     mesh = reference_mesh(data, s)

@@ -13,6 +13,7 @@ from skiacl.config import REPO_ROOT
 from skiacl.data import load_recording
 from skiacl.model import SkierModel
 from skiacl.ocp import OcpSettings, PerturbedProblem, TrackingData, solve_reference
+from skiacl.ocp.problems import _fade, resample_reference
 from skiacl.ocp.collocation import default_bounds, max_dynamics_violation
 from skiacl.ocp.io import load_reference, save_reference
 from skiacl.ocp.settings import POSTURE
@@ -78,7 +79,90 @@ def test_reference_file_round_trip(tmp_path, reference):
 
 @pytest.fixture(scope="module")
 def perturbed(model, reference):
+    """OP_per with the default warm start: OP_per(0) solved once (cold), then every landing
+    starts from its primal-dual solution."""
     return PerturbedProblem(model, reference, log=lambda _m: None)
+
+
+def test_op_per_0_base_is_a_converged_solution_and_round_trips(tmp_path, model, perturbed, reference):
+    base = perturbed.base
+    assert base is not None and base.status in ("converged", "acceptable")
+    assert max_dynamics_violation(model, perturbed.mesh, base.X, base.U) < 1e-6
+    idx = perturbed.posture_idx
+    np.testing.assert_allclose(base.X[idx, 0], reference.record.X[idx, reference.k1], atol=1e-9)
+    ref = resample_reference(reference, float(reference.mesh.steps[0]))  # a copy, base attached
+    ref.base = base
+    path = tmp_path / "reference.h5"
+    save_reference(path, ref, {"config_hash": "abc"})
+    back = load_reference(path).base
+    for k in ("X", "U", "lam_x", "lam_g"):
+        np.testing.assert_array_equal(getattr(back, k), getattr(base, k))
+    assert back.iterations == base.iterations and back.objective == base.objective
+
+
+def test_warm_start_from_own_solution_needs_few_iterations(perturbed):
+    """Primal and dual values of OP_per(0) are a solution of OP_per(0): warm-started from them
+    with the small initial barrier, IPOPT only has to drive mu down again. A broken dual warm start
+    (multipliers ignored, misordered or of the wrong sign) costs hundreds of iterations here."""
+    rec = perturbed.solve(np.zeros(7), index=0).record
+    assert rec.ok
+    assert rec.iterations <= 40, rec.iterations
+    # same optimum to the solver's tolerance (measured: 1.2e-4 relative, the re-solve slightly lower)
+    assert rec.objective == pytest.approx(perturbed.base.objective, rel=1e-3)
+
+
+def test_kinematic_guess_is_consistent(model, perturbed, reference):
+    """The OP_per(eps) warm start: exactly ref + eps at t1 (the boundary condition), the legs'
+    absolute segment angles back to the base's from touchdown on (skis land flat), velocity offsets
+    the time derivative of the position offsets, tendon lengths (l_MT - l_CE) unchanged."""
+    eps = np.radians([6.0, -8.0, 7.0, 4.0, 5.0, -6.0, -3.0])
+    X, _ = perturbed.guess(eps)
+    B = perturbed.base.X
+    idx = perturbed.posture_idx
+    np.testing.assert_allclose(X[idx, 0], B[idx, 0] + eps, atol=1e-12)
+    t = perturbed.mesh.nodes
+    after = t >= reference.touchdown
+    assert after.sum() >= 2
+    q = {n: i for n, i in zip(POSTURE, idx)}
+    for side in ("r", "l"):
+        for upto in (("trunk", f"hip_{side}"), ("trunk", f"hip_{side}", f"knee_{side}"),
+                     ("trunk", f"hip_{side}", f"knee_{side}", f"ankle_{side}")):
+            seg = sum(X[q[n]] for n in upto) - sum(B[q[n]] for n in upto)
+            np.testing.assert_allclose(seg[after], 0.0, atol=1e-12)
+    # velocity offsets: the fade's analytic derivative times the position offsets' amplitudes
+    f_leg, df_leg = _fade(t, t[0], max(reference.touchdown, t[0] + 2 * (t[1] - t[0])))
+    f_tr, df_tr = _fade(t, t[0], t[-1])
+    i_tr = q["trunk"]
+    np.testing.assert_allclose(X[model.nq + i_tr] - B[model.nq + i_tr], eps[0] * df_tr, atol=1e-12)
+    np.testing.assert_allclose(X[i_tr] - B[i_tr], eps[0] * f_tr, atol=1e-12)
+    lmt = perturbed._lmt_function()
+    rows = slice(2 * model.nq, 2 * model.nq + model.nmus)
+    lo, hi = default_bounds(model)
+    tendon_x = np.array(lmt(X[:model.nq])) - X[rows]
+    tendon_b = np.array(lmt(B[:model.nq])) - B[rows]
+    inside = (X[rows] > lo[rows, None] + 1e-12) & (X[rows] < hi[rows, None] - 1e-12)
+    np.testing.assert_allclose(tendon_x[inside], tendon_b[inside], atol=1e-12)
+
+
+def test_fade_and_its_derivative():
+    t = np.linspace(-0.1, 0.6, 7001)
+    f, df = _fade(t, 0.0, 0.5)
+    assert f[0] == 1.0 and f[-1] == 0.0 and np.all(np.diff(f) <= 0)
+    fd = np.gradient(f, t)
+    np.testing.assert_allclose(df[1:-1], fd[1:-1], atol=2e-3)  # (3 / (2 * 0.5)) * 1e-3 grid error
+    assert df[np.argmin(np.abs(t))] == 0.0 and df[np.argmin(np.abs(t - 0.5))] == 0.0
+    assert np.min(df) == pytest.approx(-1.5 / 0.5, rel=1e-6)  # steepest at the middle: -6 s(1-s)/T
+
+
+def test_resampled_reference_keeps_t1_state_and_horizon(reference):
+    h = float(reference.mesh.steps[0]) / 2
+    r = resample_reference(reference, h)
+    assert r.k1 == 0 and r.t1 == reference.t1
+    assert r.mesh.nodes[-1] == pytest.approx(reference.mesh.nodes[-1], abs=1e-12)
+    np.testing.assert_allclose(r.record.X[:, 0], reference.record.X[:, reference.k1], atol=1e-12)
+    np.testing.assert_allclose(r.record.X[:, 2], reference.record.X[:, reference.k1 + 1], atol=1e-12)
+    with pytest.raises(ValueError, match="whole number"):
+        resample_reference(reference, h * 0.7)
 
 
 def test_unperturbed_op_per_stays_near_reference(perturbed, reference):

@@ -89,6 +89,20 @@ properties:
       fix_muscle_states_at_t1: {type: boolean, default: false}
       homotopy_steps: {type: integer, minimum: 1, default: 2,
                        description: "fallback: solve eps/K, 2eps/K, ..., eps when the warm start fails"}
+      per_guess:
+        enum: [kinematic, ramp]
+        default: kinematic
+        description: >-
+          OP_per warm start from the reference: "kinematic" (perturbation in absolute segment
+          angles, the legs' part fading out by touchdown so the skis land flat; fibre lengths
+          keep the reference's tendon lengths) or "ramp" (perturbation fading linearly to 0 at T)
+      warm_start_from:
+        enum: [op_per_0, reference]
+        default: op_per_0
+        description: >-
+          what OP_per(eps) starts from: "op_per_0" (the unperturbed landing solved once with
+          OP_per's objective, primal and dual values, stored in the reference file) or
+          "reference" (OP_ref's trajectory, primal only: the first version)
       guess_cutoff_hz: {type: number, exclusiveMinimum: 0, default: 8.0,
                         description: "low-pass cutoff of the recording for OP_ref's initial guess (Hz)"}
       ipopt:
@@ -97,6 +111,13 @@ properties:
         default: {}
       ipopt_per:
         description: "IPOPT options that differ for OP_per"
+        type: object
+        default: {}
+      ipopt_warm:
+        description: >-
+          IPOPT options added for OP_per(eps) warm-started from OP_per(0) (warm_start_from:
+          op_per_0); merged over the built-in defaults (warm_start_init_point yes, mu_init 1e-4,
+          warm-start pushes 1e-6)
         type: object
         default: {}
   study:

@@ -39,7 +39,7 @@ def cmd_solve_reference(args) -> int:
     """Solve OP_ref on the configured (or given) recording and write the reference file."""
     from .data import load_recording
     from .model import SkierModel
-    from .ocp import OcpSettings, TrackingData, solve_reference
+    from .ocp import OcpSettings, TrackingData, solve_study_reference
     from .ocp.io import save_reference
     from .provenance import provenance
     from .studyconfig import load_study_config
@@ -53,7 +53,7 @@ def cmd_solve_reference(args) -> int:
     if rec.meta.get("synthetic"):
         _log("note: this recording is SYNTHETIC (a demonstration, not a measurement)")
     model = SkierModel.from_config(cfg["model_parameters"], cfg["model_overrides"])
-    ref = solve_reference(model, TrackingData.from_recording(rec), settings, log=_log)
+    ref = solve_study_reference(model, TrackingData.from_recording(rec), settings, log=_log)
     _log(f"touchdown {ref.touchdown:.4f} s, t1 {ref.t1:.4f} s; RMS tracking error "
          + ", ".join(f"{k} {v:.3g}" for k, v in ref.rms_error.items()))
     pa = ref.record.analysis

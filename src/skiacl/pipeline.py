@@ -302,7 +302,7 @@ def run_reference(out_h5: str | os.PathLike, out_json: str | os.PathLike, record
     the failed solution is then kept next to the output as ``<out>.failed.h5`` for inspection."""
     import numpy as np
 
-    from .ocp import OcpSettings, TrackingData, solve_reference
+    from .ocp import OcpSettings, TrackingData, solve_study_reference
     from .ocp.io import save_reference
     from .provenance import provenance
 
@@ -310,7 +310,7 @@ def run_reference(out_h5: str | os.PathLike, out_json: str | os.PathLike, record
     settings = OcpSettings.from_dict(cfg["ocp"])
     rec = _load_recording(cfg)
     model = _model(cfg)
-    ref = solve_reference(model, TrackingData.from_recording(rec), settings, log=log)
+    ref = solve_study_reference(model, TrackingData.from_recording(rec), settings, log=log)
     r = ref.record
     pa = r.analysis
     extra = {"kind_of_run": "OP_ref", "recording": str(cfg["recording"]["path"]),

@@ -5,9 +5,9 @@
 * :mod:`.settings` - the ``ocp`` section of the study config.
 * :mod:`.io` - the reference solution on disk (HDF5).
 """
-from .problems import (LandingResult, PerturbedProblem, ReferenceSolution, SolveRecord, TrackingData,
-                       solve_reference)
+from .problems import (BaseSolution, LandingResult, PerturbedProblem, ReferenceSolution, SolveRecord, TrackingData,
+                       solve_base, solve_reference, solve_study_reference)
 from .settings import POSTURE, TRACKED, OcpSettings
 
-__all__ = ["LandingResult", "PerturbedProblem", "ReferenceSolution", "SolveRecord", "TrackingData",
-           "solve_reference", "OcpSettings", "POSTURE", "TRACKED"]
+__all__ = ["BaseSolution", "solve_base", "LandingResult", "PerturbedProblem", "ReferenceSolution", "SolveRecord", "TrackingData",
+           "solve_reference", "solve_study_reference", "OcpSettings", "POSTURE", "TRACKED"]

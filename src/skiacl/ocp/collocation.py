@@ -198,16 +198,18 @@ class Transcription:
 
 
 def build_transcription(model: SkierModel, mesh: Mesh, objective, n_param: int = 0,
-                        ipopt_options: dict | None = None) -> Transcription:
+                        ipopt_options: dict | None = None, scale: np.ndarray | None = None) -> Transcription:
     """Build the midpoint-rule NLP and its IPOPT solver.
 
     ``objective(X, U, P, mesh) -> (total, terms)`` builds the cost from symbolic states (nx, N+1),
     excitations (nu, N) and parameters P; ``terms`` is a list of named SX terms reported after the
-    solve. ``ipopt_options`` are passed as ``ipopt.<key>``.
+    solve. ``ipopt_options`` are passed as ``ipopt.<key>``. ``model`` needs only ``nx``, ``nu`` and
+    an implicit ``residual(x, xdot, u)`` casadi Function when ``scale`` (per-state variable
+    scale, default :func:`state_scale`) is given, so other implicit models can use the engine.
     """
     t0 = time.perf_counter()
     n = mesh.n
-    scale = state_scale(model)
+    scale = state_scale(model) if scale is None else np.asarray(scale, float)
     Zx = ca.SX.sym("zx", model.nx, n + 1)
     U = ca.SX.sym("u", model.nu, n)
     P = ca.SX.sym("p", n_param)

@@ -2,8 +2,9 @@
 
 Layout: root attributes hold provenance (JSON text) and scalars (touchdown, t1, k1, status, ...);
 datasets ``t`` (N+1,), ``X`` (82, N+1), ``U`` (16, N), ``acl`` (2, N), ``binding_force`` (2, N+1),
-``data/time`` and ``data/<coordinate>`` (the tracked recording, internal units), and the IGC
-posture and RMS tracking errors as JSON attributes.
+``data/time`` and ``data/<coordinate>`` (the tracked recording, internal units), the IGC
+posture and RMS tracking errors as JSON attributes, and (when the study warm-starts from it)
+group ``op_per_0``: OP_per(0)'s ``X``, ``U``, IPOPT multipliers ``lam_x``, ``lam_g`` and its status.
 """
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ import h5py
 import numpy as np
 
 from .collocation import Mesh
-from .problems import Analysis, ReferenceSolution, SolveRecord, TrackingData
+from .problems import Analysis, BaseSolution, ReferenceSolution, SolveRecord, TrackingData
 from .settings import OcpSettings
 
 
@@ -70,6 +71,12 @@ def save_reference(path: str | Path, ref: ReferenceSolution, provenance: dict | 
             g.create_dataset("time", data=ref.data.time)
             for k, v in ref.data.values.items():
                 g.create_dataset(k, data=v)
+            if ref.base is not None:
+                b = f.create_group("op_per_0")
+                for k in ("X", "U", "lam_x", "lam_g"):
+                    b.create_dataset(k, data=getattr(ref.base, k))
+                for k in ("status", "return_status", "iterations", "objective", "wall_seconds"):
+                    b.attrs[k] = getattr(ref.base, k)
         os.replace(tmp, path)
     finally:
         if tmp.exists():
@@ -90,5 +97,11 @@ def load_reference(path: str | Path) -> ReferenceSolution:
         data = TrackingData(f["data/time"][()], {k: f["data"][k][()] for k in f["data"] if k != "time"},
                             float(a["data_touchdown_estimate"]), json.loads(a["data_meta"]))
         settings = OcpSettings.from_dict(json.loads(a["settings"]))
+        base = None
+        if "op_per_0" in f:
+            b = f["op_per_0"]
+            base = BaseSolution(b["X"][()], b["U"][()], b["lam_x"][()], b["lam_g"][()], str(b.attrs["status"]),
+                                str(b.attrs["return_status"]), int(b.attrs["iterations"]),
+                                float(b.attrs["objective"]), float(b.attrs["wall_seconds"]))
         return ReferenceSolution(rec, mesh, float(a["touchdown"]), float(a["t1"]), int(a["k1"]),
-                                 json.loads(a["rms_error"]), data, settings, float(a["build_seconds"]))
+                                 json.loads(a["rms_error"]), data, settings, float(a["build_seconds"]), base)

@@ -248,6 +248,7 @@ class ReferenceSolution:
     data: TrackingData
     settings: OcpSettings
     build_seconds: float
+    base: "BaseSolution | None" = None  # OP_per(0), the warm start of every OP_per(eps)
 
 
 def reference_mesh(data: TrackingData, s: OcpSettings) -> Mesh:
@@ -322,6 +323,14 @@ def solve_reference(model: SkierModel, data: TrackingData, s: OcpSettings, log: 
 
 
 # ---------------------------------------------------------------------------------- OP_per
+def _fade(t: np.ndarray, t_a: float, t_b: float) -> tuple[np.ndarray, np.ndarray]:
+    """Smooth fade 1 -> 0 on [t_a, t_b] (1 - smoothstep, zero slope at both ends) and its time
+    derivative (1/s); 1 before t_a, 0 after t_b."""
+    s = np.clip((t - t_a) / (t_b - t_a), 0.0, 1.0)
+    inside = (t > t_a) & (t < t_b)
+    return 1.0 - s * s * (3.0 - 2.0 * s), np.where(inside, -6.0 * s * (1.0 - s) / (t_b - t_a), 0.0)
+
+
 @dataclass
 class LandingResult:
     """One perturbed landing: its perturbation (deg, POSTURE order) and its solve record."""
@@ -331,27 +340,122 @@ class LandingResult:
     record: SolveRecord
 
 
-class PerturbedProblem:
-    """OP_per built once for a reference; :meth:`solve` handles one perturbation."""
+@dataclass
+class BaseSolution:
+    """OP_per(0): the unperturbed landing solved with OP_per's objective and boundary conditions.
+    Every OP_per(eps) starts from its states X, excitations U and IPOPT multipliers (scaled
+    decision variables of the OP_per transcription, so they fit only the same mesh)."""
 
-    def __init__(self, model: SkierModel, ref: ReferenceSolution, s: OcpSettings | None = None, log: Log = print):
+    X: np.ndarray
+    U: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+    status: str
+    return_status: str
+    iterations: int
+    objective: float
+    wall_seconds: float
+
+
+def per_objective(model: SkierModel, s: OcpSettings):
+    """OP_per's cost J2: the mean squared activation over muscles and time, times w_mus."""
+    ia = 2 * model.nq + model.nmus
+
+    def objective(X, U, P, mesh_):
+        Xm = 0.5 * (X[:, :-1] + X[:, 1:])
+        wq = ca.DM(mesh_.weights).T
+        j2 = s.w_mus * ca.sum2(ca.sum1(Xm[ia:, :] ** 2) * wq) / model.nmus
+        return j2, [("J2", j2)]
+    return objective
+
+
+def solve_base(model: SkierModel, ref: ReferenceSolution, s: OcpSettings | None = None,
+               log: Log = print) -> BaseSolution:
+    """Solve OP_per(0) from the reference (cold start, OP_per's IPOPT options). Raises if it does
+    not converge: without it the study has no consistent warm start."""
+    s = s or ref.settings
+    cold = PerturbedProblem(model, ref, _replace(s, warm_start_from="reference"), log=log)
+    X0, U0 = cold.guess(np.zeros(len(POSTURE)))
+    t0 = time.perf_counter()
+    xl, xh = cold.state_bounds(np.zeros(len(POSTURE)))
+    lbx, ubx = cold.tr.bounds(xl, xh)
+    sol = cold.tr.solve(np.clip(cold.tr.pack(X0, U0), lbx, ubx), lbx, ubx)
+    rec = _record(cold.tr, sol, lbx, ubx, cold.s.touchdown_threshold, [sol["stats"].get("return_status")])
+    wall = time.perf_counter() - t0
+    log(f"OP_per(0): {rec.status} ({rec.return_status}) in {rec.iterations} iterations, {wall:.1f} s, "
+        f"objective {rec.objective:.4g}")
+    if not rec.ok:
+        raise RuntimeError(f"OP_per(0) (the unperturbed landing with OP_per's objective) did not converge: "
+                           f"{rec.return_status}; use ocp.warm_start_from: reference")
+    return BaseSolution(rec.X, rec.U, sol["lam_x"], sol["lam_g"], rec.status, rec.return_status,
+                        rec.iterations, rec.objective, wall)
+
+
+def solve_study_reference(model: SkierModel, data: TrackingData, s: OcpSettings, log: Log = print) -> ReferenceSolution:
+    """OP_ref, plus OP_per(0) as the study's warm start when ``warm_start_from`` is ``op_per_0``
+    and OP_ref converged (stored with the reference, so every shard starts from the same point)."""
+    ref = solve_reference(model, data, s, log=log)
+    if s.warm_start_from == "op_per_0" and ref.record.ok:
+        ref.base = solve_base(model, ref, s, log=log)
+    return ref
+
+
+def resample_reference(ref: ReferenceSolution, step: float) -> ReferenceSolution:
+    """The reference restricted to OP_per's horizon [t1, T] on a uniform mesh of ``step`` seconds
+    (states interpolated linearly at the nodes, excitations at the interval midpoints), so OP_per
+    can be solved on another mesh from the same t1 state (mesh studies). ``(T - t1) / step`` must
+    be a whole number; the OP_per(0) base is not carried over (it belongs to the old mesh)."""
+    import copy
+    t1, t_end = ref.t1, float(ref.mesh.nodes[-1])
+    n = int(round((t_end - t1) / step))
+    if n < 2 or abs(n * step - (t_end - t1)) > 1e-9:
+        raise ValueError(f"OP_per horizon {t_end - t1:.4f} s is not a whole number of {step} s steps")
+    mesh = Mesh.uniform(t1, step, n)
+    old = ref.record
+    X = np.array([np.interp(mesh.nodes, old.t, row) for row in old.X])
+    U = np.array([np.interp(mesh.midpoints, 0.5 * (old.t[:-1] + old.t[1:]), row) for row in old.U])
+    rec = copy.copy(old)
+    rec.t, rec.X, rec.U = mesh.nodes, X, U
+    s = _replace(ref.settings, mesh_step=float(step), mesh_fine_step=None)
+    return ReferenceSolution(rec, mesh, ref.touchdown, t1, 0, dict(ref.rms_error), ref.data, s,
+                             ref.build_seconds, None)
+
+
+def _replace(s: OcpSettings, **changes) -> OcpSettings:
+    """A copy of settings with some fields changed."""
+    import copy
+    out = copy.deepcopy(s)
+    for k, v in changes.items():
+        setattr(out, k, v)
+    return out
+
+
+class PerturbedProblem:
+    """OP_per built once for a reference; :meth:`solve` handles one perturbation.
+
+    With ``warm_start_from: op_per_0`` (default) every landing starts from OP_per(0)'s primal
+    and dual solution (``base``, or ``ref.base``, else solved here once) with IPOPT's warm-start
+    options; with ``reference`` from OP_ref's trajectory, primal only (the first version).
+    """
+
+    def __init__(self, model: SkierModel, ref: ReferenceSolution, s: OcpSettings | None = None, log: Log = print,
+                 base: BaseSolution | None = None):
         self.model, self.ref = model, ref
         self.s = s or ref.settings
         k1 = ref.k1
         self.mesh = ref.mesh.sub(k1)
         self.X_ref = ref.record.X[:, k1:]
         self.U_ref = ref.record.U[:, k1:]
-        ia = 2 * model.nq + model.nmus
-        w = self.s.w_mus
-
-        def objective(X, U, P, mesh_):
-            Xm = 0.5 * (X[:, :-1] + X[:, 1:])
-            wq = ca.DM(mesh_.weights).T
-            j2 = w * ca.sum2(ca.sum1(Xm[ia:, :] ** 2) * wq) / model.nmus
-            return j2, [("J2", j2)]
-
+        self.base = None
+        warm = self.s.warm_start_from == "op_per_0"
+        if warm:
+            self.base = base or ref.base or solve_base(model, ref, self.s, log=log)
+            if self.base.X.shape != (model.nx, self.mesh.n + 1):
+                raise ValueError(f"OP_per(0) solution has {self.base.X.shape[1]} nodes, OP_per's mesh "
+                                 f"{self.mesh.n + 1}: it belongs to another mesh")
         log(f"OP_per: building NLP, {self.mesh.describe()}")
-        self.tr = build_transcription(model, self.mesh, objective, ipopt_options=self.s.ipopt_options(True))
+        self.tr = build_transcription(model, self.mesh, per_objective(model, self.s),
+                                      ipopt_options=self.s.ipopt_options(True, warm=warm))
         log(f"OP_per: built in {self.tr.build_seconds:.1f} s ({self.tr.n_var} variables, {self.tr.n_con} constraints)")
         self.posture_idx = np.array([coordinate_of(model, n) for n in POSTURE])
 
@@ -378,22 +482,71 @@ class PerturbedProblem:
 
     def guess(self, eps_rad: np.ndarray, base_X: np.ndarray | None = None,
               base_U: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Warm start: the reference (or ``base``) with the perturbation fading linearly to zero at T."""
-        X = (self.X_ref if base_X is None else base_X).copy()
-        U = (self.U_ref if base_U is None else base_U).copy()
-        ramp = 1.0 - (self.mesh.nodes - self.mesh.t0) / self.mesh.duration
-        X[self.posture_idx] += np.outer(eps_rad, ramp)
-        X[self.model.nq + self.posture_idx] += np.outer(eps_rad, -np.full(self.mesh.n + 1, 1.0 / self.mesh.duration))
+        """Warm start for OP_per(eps) from the reference (or ``base``), by ``settings.per_guess``:
+
+        ``"ramp"``: the perturbation added to the posture, fading linearly to zero at T (the
+        first working version; the skis of a perturbed posture dig into the snow at touchdown).
+        ``"kinematic"``: the perturbation expressed in absolute segment angles; the legs' part
+        fades out smoothly by touchdown (the skis land flat where the reference's did), the
+        trunk's over the horizon (the hip angle keeps the thigh's absolute angle); fibre lengths
+        shifted with the muscle-tendon lengths so tendon forces stay the reference's. Velocities
+        are the exact time derivatives of the added offsets.
+        """
+        if base_X is None:
+            base_X, base_U = (self.X_ref, self.U_ref) if self.base is None else (self.base.X, self.base.U)
+        X, U = base_X.copy(), base_U.copy()
+        m, t = self.model, self.mesh.nodes
+        if self.s.per_guess == "ramp":
+            ramp = 1.0 - (t - self.mesh.t0) / self.mesh.duration
+            X[self.posture_idx] += np.outer(eps_rad, ramp)
+            X[m.nq + self.posture_idx] += np.outer(eps_rad, -np.full(self.mesh.n + 1, 1.0 / self.mesh.duration))
+            return X, U
+        e = dict(zip(POSTURE, eps_rad))
+        t_td = max(self.ref.touchdown, self.mesh.t0 + 2 * float(self.mesh.steps[0]))
+        f_leg, df_leg = _fade(t, self.mesh.t0, t_td)
+        f_tr, df_tr = _fade(t, self.mesh.t0, float(t[-1]))
+        offsets = {"trunk": (e["trunk"] * f_tr, e["trunk"] * df_tr)}
+        for side in ("r", "l"):
+            thigh = e["trunk"] + e[f"hip_{side}"]
+            shank = thigh + e[f"knee_{side}"]
+            foot = shank + e[f"ankle_{side}"]
+            a_thigh, a_shank, a_foot = (v * f_leg for v in (thigh, shank, foot))
+            d_thigh, d_shank, d_foot = (v * df_leg for v in (thigh, shank, foot))
+            offsets[f"hip_{side}"] = (a_thigh - offsets["trunk"][0], d_thigh - offsets["trunk"][1])
+            offsets[f"knee_{side}"] = (a_shank - a_thigh, d_shank - d_thigh)
+            offsets[f"ankle_{side}"] = (a_foot - a_shank, d_foot - d_shank)
+        q_before = X[:m.nq].copy()
+        for name, (dq, dqd) in offsets.items():
+            i = coordinate_of(m, name)
+            X[i] += dq
+            X[m.nq + i] += dqd
+        lmt = self._lmt_function()
+        shift = np.array(lmt(X[:m.nq])) - np.array(lmt(q_before))
+        lo, hi = default_bounds(m)
+        rows = slice(2 * m.nq, 2 * m.nq + m.nmus)
+        X[rows] = np.clip(X[rows] + shift, lo[rows, None], hi[rows, None])
         return X, U
 
+    def _lmt_function(self):
+        """Muscle-tendon lengths (m) of all muscles as a function of q, mapped over the nodes."""
+        if getattr(self, "_lmt", None) is None:
+            q = ca.SX.sym("q", self.model.nq)
+            f = ca.Function("lmt", [q], [ca.vertcat(*self.model.muscle_tendon_lengths(q))])
+            self._lmt = f.map(self.mesh.n + 1)
+        return self._lmt
+
     def _attempt(self, eps_rad: np.ndarray, X0: np.ndarray, U0: np.ndarray, attempts: list,
-                 label: str) -> SolveRecord:
+                 label: str, lam: tuple | None = None) -> tuple[SolveRecord, tuple | None]:
         xl, xh = self.state_bounds(eps_rad)
         lbx, ubx = self.tr.bounds(xl, xh)
         z0 = np.clip(self.tr.pack(X0, U0), lbx, ubx)
-        sol = self.tr.solve(z0, lbx, ubx)
+        if lam is None and self.base is not None:
+            lam = (self.base.lam_x, self.base.lam_g)
+        sol = self.tr.solve(z0, lbx, ubx, lam_x0=None if lam is None else lam[0],
+                            lam_g0=None if lam is None else lam[1])
         attempts.append(f"{label}:{sol['stats'].get('return_status')}")
-        return _record(self.tr, sol, lbx, ubx, self.s.touchdown_threshold, attempts)
+        return (_record(self.tr, sol, lbx, ubx, self.s.touchdown_threshold, attempts),
+                (sol["lam_x"], sol["lam_g"]))
 
     def solve(self, eps_deg, index: int = -1, log: Log | None = None) -> LandingResult:
         """Solve OP_per(eps) (eps in degrees, POSTURE order). Never raises on solver failure: a
@@ -405,15 +558,15 @@ class PerturbedProblem:
         t0 = time.perf_counter()
         attempts: list = []
         try:
-            rec = self._attempt(eps, *self.guess(eps), attempts, "warm_start")
+            rec, _ = self._attempt(eps, *self.guess(eps), attempts, "warm_start")
             steps = int(self.s.homotopy_steps)
             if not rec.ok and steps > 1:
-                X, U = self.X_ref, self.U_ref
-                done = np.zeros_like(eps)
+                X, U = (self.X_ref, self.U_ref) if self.base is None else (self.base.X, self.base.U)
+                done, lam = np.zeros_like(eps), None
                 for j in range(1, steps + 1):
                     target = eps * j / steps
-                    rec_j = self._attempt(target, *self.guess(target - done, X, U), attempts,
-                                          f"homotopy_{j}/{steps}")
+                    rec_j, lam = self._attempt(target, *self.guess(target - done, X, U), attempts,
+                                               f"homotopy_{j}/{steps}", lam)
                     if not rec_j.ok:
                         rec = rec_j
                         break

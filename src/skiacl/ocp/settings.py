@@ -24,6 +24,14 @@ def _default_ipopt() -> dict:
             "print_level": 0}
 
 
+def _default_ipopt_warm() -> dict:
+    # Used when OP_per(eps) starts from the solved OP_per(0) with its multipliers: start on a
+    # small barrier and keep the warm start's primal and dual values where they are.
+    return {"warm_start_init_point": "yes", "mu_init": 1e-4, "warm_start_bound_push": 1e-6,
+            "warm_start_bound_frac": 1e-6, "warm_start_slack_bound_push": 1e-6,
+            "warm_start_slack_bound_frac": 1e-6, "warm_start_mult_bound_push": 1e-6}
+
+
 @dataclass
 class OcpSettings:
     """Mesh, objective weights, boundary-condition choices and solver options.
@@ -44,10 +52,13 @@ class OcpSettings:
     fix_ski_shape_at_t1: bool = True
     fix_muscle_states_at_t1: bool = False
     homotopy_steps: int = 2
+    per_guess: str = "kinematic"
+    warm_start_from: str = "op_per_0"
     guess_cutoff_hz: float = 8.0
     straight_skis_at_start: bool = True
     ipopt: dict = field(default_factory=_default_ipopt)
     ipopt_per: dict = field(default_factory=dict)
+    ipopt_warm: dict = field(default_factory=_default_ipopt_warm)
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any] | None) -> "OcpSettings":
@@ -59,7 +70,7 @@ class OcpSettings:
             raise ValueError(f"ocp: unknown setting(s) {sorted(unknown)}; expected some of {sorted(known)}")
         s = cls()
         for k, v in d.items():
-            if k in ("sigma", "ipopt"):
+            if k in ("sigma", "ipopt", "ipopt_warm"):
                 merged = dict(getattr(s, k))
                 merged.update(v or {})
                 v = merged
@@ -74,9 +85,12 @@ class OcpSettings:
         key = name.split("_")[0]
         return math.radians(float(self.sigma[key]))
 
-    def ipopt_options(self, perturbed: bool = False) -> dict:
-        """IPOPT options for OP_ref, or for OP_per (OP_ref's with the ``ipopt_per`` overrides)."""
+    def ipopt_options(self, perturbed: bool = False, warm: bool = False) -> dict:
+        """IPOPT options for OP_ref, or for OP_per (OP_ref's with the ``ipopt_per`` overrides,
+        and with ``ipopt_warm`` when warm-started from OP_per(0)'s primal-dual solution)."""
         opts = dict(self.ipopt)
         if perturbed:
             opts.update(self.ipopt_per)
+        if warm:
+            opts.update(self.ipopt_warm)
         return opts
