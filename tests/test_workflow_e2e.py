@@ -73,11 +73,9 @@ def job_counts(output: str) -> dict:
 
 
 @pytest.fixture(scope="module")
-def study(tmp_path_factory) -> Path:
-    """The tiny study, run once for the module (do not modify: copy it first)."""
-    tree = copy_tree(tmp_path_factory.mktemp("study"))
-    run(tree, "--configfile", CONFIG, label="tiny study, full run")
-    return tree
+def study(tiny_study) -> Path:
+    """The tiny study, run once per test session (tests/conftest.py; do not modify: copy it first)."""
+    return tiny_study
 
 
 def copy_study(study: Path, dst: Path) -> Path:
@@ -165,7 +163,7 @@ def check_classification(tree: Path, variant: str, threshold: float) -> pd.DataF
     assert s["n_total"] == len(df) and s["n_included"] == int(ok.sum()) and s["n_failed"] == int((~ok).sum())
     assert s["n_injury_prone"] == int(prone.sum())
     assert s["n_converged"] == int((df["status"] == "converged").sum())
-    assert s["n_retried"] == int(sum(len(a.split(";")) > 1 for a in df["attempts"]))
+    assert s["n_retried"] == int(sum(len(a.split(";")) > 1 for a in df["attempts"][ok]))  # solved after fallback
     if ok.any():
         from scipy.stats import binomtest
         ci = binomtest(int(prone.sum()), int(ok.sum())).proportion_ci(0.95, method="exact")
