@@ -52,3 +52,17 @@ def test_infeasible_perturbation_returns_failed_and_batch_continues(cheap_refere
     np.testing.assert_allclose(results[0].eps_deg, impossible)
     # The next landing of the batch is still solved (whatever its status on this stand-in).
     assert results[1].index == 1 and results[1].record.iterations >= 0
+
+
+def test_unsolvable_op_per_0_falls_back_to_the_reference_warm_start(cheap_reference):
+    """When OP_per(0) cannot be solved (here: 15 IPOPT iterations allowed) the study does not die:
+    OP_per starts every landing from the reference trajectory, and says so in the log."""
+    import copy
+    model, ref, s = cheap_reference
+    s2 = copy.deepcopy(s)
+    s2.warm_start_from = "op_per_0"
+    lines: list = []
+    prob = PerturbedProblem(model, ref, s2, log=lines.append)
+    assert prob.base is None
+    assert any("did not converge" in m and "reference trajectory" in m for m in lines), lines
+    assert "warm_start_init_point" not in prob.tr.options  # cold IPOPT options, not the warm ones

@@ -71,6 +71,7 @@ def save_reference(path: str | Path, ref: ReferenceSolution, provenance: dict | 
             g.create_dataset("time", data=ref.data.time)
             for k, v in ref.data.values.items():
                 g.create_dataset(k, data=v)
+            f.attrs["op_per_0_failure"] = ref.base_failure
             if ref.base is not None:
                 b = f.create_group("op_per_0")
                 for k in ("X", "U", "lam_x", "lam_g"):
@@ -104,4 +105,5 @@ def load_reference(path: str | Path) -> ReferenceSolution:
                                 str(b.attrs["return_status"]), int(b.attrs["iterations"]),
                                 float(b.attrs["objective"]), float(b.attrs["wall_seconds"]))
         return ReferenceSolution(rec, mesh, float(a["touchdown"]), float(a["t1"]), int(a["k1"]),
-                                 json.loads(a["rms_error"]), data, settings, float(a["build_seconds"]), base)
+                                 json.loads(a["rms_error"]), data, settings, float(a["build_seconds"]), base,
+                                 str(a.get("op_per_0_failure", "")))

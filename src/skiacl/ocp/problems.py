@@ -249,6 +249,7 @@ class ReferenceSolution:
     settings: OcpSettings
     build_seconds: float
     base: "BaseSolution | None" = None  # OP_per(0), the warm start of every OP_per(eps)
+    base_failure: str = ""  # why OP_per(0) could not be solved (then OP_per starts from the reference)
 
 
 def reference_mesh(data: TrackingData, s: OcpSettings) -> Mesh:
@@ -396,7 +397,11 @@ def solve_study_reference(model: SkierModel, data: TrackingData, s: OcpSettings,
     and OP_ref converged (stored with the reference, so every shard starts from the same point)."""
     ref = solve_reference(model, data, s, log=log)
     if s.warm_start_from == "op_per_0" and ref.record.ok:
-        ref.base = solve_base(model, ref, s, log=log)
+        try:
+            ref.base = solve_base(model, ref, s, log=log)
+        except RuntimeError as exc:  # the study falls back to the reference warm start
+            ref.base_failure = str(exc)
+            log(f"warning: {exc}; OP_per will start from the reference trajectory")
     return ref
 
 
@@ -449,7 +454,17 @@ class PerturbedProblem:
         self.base = None
         warm = self.s.warm_start_from == "op_per_0"
         if warm:
-            self.base = base or ref.base or solve_base(model, ref, self.s, log=log)
+            self.base = base or ref.base
+            if self.base is None and ref.base_failure:
+                log(f"warning: {ref.base_failure}; starting every landing from the reference trajectory")
+                warm = False
+            elif self.base is None:
+                try:
+                    self.base = solve_base(model, ref, self.s, log=log)
+                except RuntimeError as exc:
+                    log(f"warning: {exc}; starting every landing from the reference trajectory instead")
+                    warm = False
+        if self.base is not None:
             if self.base.X.shape != (model.nx, self.mesh.n + 1):
                 raise ValueError(f"OP_per(0) solution has {self.base.X.shape[1]} nodes, OP_per's mesh "
                                  f"{self.mesh.n + 1}: it belongs to another mesh")
