@@ -59,8 +59,10 @@ def main() -> dict:
         setup = time.perf_counter() - t0
         rows = []
         for i in range(args.n):
+            c0 = time.process_time()
             r = prob.solve(eps[i], index=i, log=lambda m: print(f"[h={h * 1e3:g} ms] {m}", flush=True)).record
             rows.append({"index": i, "status": r.status, "iterations": r.iterations, "wall_seconds": r.wall_seconds,
+                         "cpu_seconds": time.process_time() - c0,
                          "objective": r.objective, "peak_acl": [float(v) for v in r.analysis.peak_acl]})
         results[f"{h:g}"] = {"step": h, "intervals": prob.mesh.n, "setup_seconds": setup,
                              "op_per_0_objective": base.objective, "landings": rows}
@@ -78,7 +80,8 @@ def main() -> dict:
                           "agrees_with_finest": bool(max(r["peak_acl"]) > args.threshold)
                           == bool(max(f["peak_acl"]) > args.threshold),
                           "objective": r["objective"], "objective_finest": f["objective"],
-                          "iterations": r["iterations"], "wall_seconds": r["wall_seconds"]})
+                          "iterations": r["iterations"], "wall_seconds": r["wall_seconds"],
+                          "cpu_seconds": r["cpu_seconds"]})
     summary = {}
     for h in steps:
         rows = [t for t in table if t["step_ms"] == h * 1e3]
@@ -89,7 +92,8 @@ def main() -> dict:
             "within_5_percent": int(np.sum(np.nanmax(rel, axis=1) <= 0.05)),
             "classification_agreement": float(np.mean([t["agrees_with_finest"] for t in rows])),
             "converged": int(sum(t["status"] != "failed" for t in rows)),
-            "median_wall_seconds": float(np.median([t["wall_seconds"] for t in rows]))}
+            "median_wall_seconds": float(np.median([t["wall_seconds"] for t in rows])),
+            "median_cpu_seconds": float(np.median([t["cpu_seconds"] for t in rows]))}
     d = summary.get(f"{args.default_step * 1e3:g} ms")
     verdict = None
     if d is not None and d["max_rel_diff_peak"] is not None:

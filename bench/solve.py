@@ -2,7 +2,8 @@
 
 Prints and saves (JSON) per variant: median and 90th-percentile wall time per OP_per solve,
 iterations, converged fraction, IPOPT's time split (NLP function evaluations vs the rest, mostly
-MUMPS), the per-study set-up (OP_per(0), builds) and the peak resident memory of the solving
+MUMPS), CPU seconds per solve
+(``time.process_time``: the single-core cost, honest when the machine is shared), the per-study set-up (OP_per(0), builds) and the peak resident memory of the solving
 process. One thread per process (OMP/OpenBLAS pinned to 1 before numpy and casadi load).
 
     python bench/solve.py [--config config/paper.yaml] [--reference results/paper/reference.h5]
@@ -85,9 +86,11 @@ def solve_variant(model, ref, s, eps: np.ndarray, indices, label: str, base=None
     prob = PerturbedProblem(model, ref, s, base=base)
     rows = []
     for i in indices:
+        c0 = time.process_time()
         r = prob.solve(eps[i], index=int(i), log=lambda m: print(f"[{label}] {m}", flush=True)).record
-        rows.append(_row(int(i), r))
+        rows.append(_row(int(i), r) | {"cpu_seconds": time.process_time() - c0})
     wall = np.array([r["wall_seconds"] for r in rows])
+    cpu = np.array([r["cpu_seconds"] for r in rows])
     ok = np.array([r["status"] in ("converged", "acceptable") for r in rows])
     fn = np.array([r["timing"].get("function_seconds", np.nan) for r in rows])
     return {"label": label, "settings": {k: getattr(s, k) for k in ("warm_start_from", "per_guess", "homotopy_steps")},
@@ -97,6 +100,7 @@ def solve_variant(model, ref, s, eps: np.ndarray, indices, label: str, base=None
             "build_seconds": prob.tr.build_seconds, "n": len(rows),
             "median_wall_seconds": float(np.median(wall)), "p90_wall_seconds": float(np.percentile(wall, 90)),
             "mean_wall_seconds": float(wall.mean()), "max_wall_seconds": float(wall.max()),
+            "median_cpu_seconds": float(np.median(cpu)), "p90_cpu_seconds": float(np.percentile(cpu, 90)),
             "median_iterations": float(np.median([r["iterations"] for r in rows])),
             "converged_fraction": float(ok.mean()),
             "statuses": {k: int(sum(r["status"] == k for r in rows)) for k in ("converged", "acceptable", "failed")},
@@ -151,6 +155,9 @@ def main() -> dict:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--compare", action="store_true", help="also run the first version's settings")
     ap.add_argument("--compare-n", type=int, default=10)
+    ap.add_argument("--variant", action="append", default=[], metavar="NAME=JSON",
+                    help="extra variant on the --compare-n landings: ipopt_warm overrides, e.g. "
+                         "'negcurv={\"neg_curv_test_tol\": 1e-11}'")
     ap.add_argument("--workers", type=int, default=1, choices=(1, 2))
     ap.add_argument("--throughput-n", type=int, default=4)
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "solve.json"))
@@ -164,7 +171,8 @@ def main() -> dict:
            "n": args.n, "seed": args.seed, "sd_deg": PAPER_SD}
     tuned, base = solve_variant(model, ref, s, eps, range(args.n), "tuned")
     out["tuned"] = tuned
-    for k in ("median_wall_seconds", "p90_wall_seconds", "median_iterations", "converged_fraction",
+    for k in ("median_wall_seconds", "p90_wall_seconds", "median_cpu_seconds", "p90_cpu_seconds",
+              "median_iterations", "converged_fraction",
               "function_eval_share", "peak_rss_mib"):
         out[k] = tuned[k]
     if args.compare:
@@ -179,14 +187,25 @@ def main() -> dict:
                           "tuned_total_seconds": float(sum(same)),
                           "tuned_total_incl_op_per_0_seconds": float(sum(same)) + tuned["op_per_0_seconds"],
                           "speedup_total": sum(r["wall_seconds"] for r in first["landings"]) / float(sum(same)),
+                          "speedup_total_cpu": sum(r["cpu_seconds"] for r in first["landings"])
+                          / sum(r["cpu_seconds"] for r in tuned["landings"][:m]),
                           "speedup_median": first["median_wall_seconds"] / float(np.median(same)),
                           "first_median_iterations": first["median_iterations"],
                           "tuned_median_iterations": float(np.median([r["iterations"] for r in tuned["landings"][:m]]))}
+    m = min(args.compare_n, args.n)
+    for spec in args.variant:
+        name, _, js = spec.partition("=")
+        vs = copy.deepcopy(s)
+        vs.ipopt_warm.update(json.loads(js))
+        var, _ = solve_variant(model, ref, vs, eps, range(m), name, base=base)
+        out.setdefault("variants", {})[name] = var
+        tuned_same = [r["cpu_seconds"] for r in tuned["landings"][:m]]
+        var["vs_tuned_cpu_ratio"] = float(sum(tuned_same) / sum(r["cpu_seconds"] for r in var["landings"]))
     if args.workers == 2:
         if args.reference is None:
             raise SystemExit("--workers 2 needs --reference (each worker loads it)")
         out["throughput"] = throughput(args.config, args.reference, args.throughput_n, args.seed)
-    print(json.dumps({k: v for k, v in out.items() if k not in ("tuned", "first")}, indent=2, default=str))
+    print(json.dumps({k: v for k, v in out.items() if k not in ("tuned", "first", "variants")}, indent=2, default=str))
     dest = Path(args.out)
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = dest.with_name(dest.name + ".tmp")
