@@ -40,10 +40,12 @@ figures:
   histogram_bins: 30
   model_left_offset: [0.0, 0.0]
 
-# Memory (MB) and runtime (minutes) of the solve jobs, for cluster executors.
+# Memory (MB) and runtime (minutes) of the solve jobs, for cluster executors: about 3x what was
+# measured on this mesh (bench/results/solve.json and the default run: OP_ref + OP_per(0) ~3-5 min,
+# OP_per 45-100 s per landing, < 1 GB resident per process).
 resources:
-  reference: {mem_mb: 4000, runtime: 60}
-  shard: {mem_mb: 3000, runtime: 10, runtime_per_landing: 20}
+  reference: {mem_mb: 2000, runtime: 15}
+  shard: {mem_mb: 2000, runtime: 5, runtime_per_landing: 5}
 
 # Sensitivity variants (results/<name>/), each the base config deep-merged with its overrides;
 # a non-empty sweep adds results/sweep/ comparing the injury-prone fraction. Example:

@@ -2,10 +2,10 @@
 # 1999, threshold 2000 N. Use with
 #   snakemake --configfile config/paper.yaml --cores N   (or a cluster profile)
 # Merged over config/config.yaml. At about 15 min per OP_per solve (the paper's figure) this was
-# ~250 CPU hours; here about 2 min per solve, ~35 CPU hours: 40 shards of 25 landings, one core each.
+# ~250 CPU hours; here about 2-5 min per solve (bench/results/solve_paper.json), ~40-80 CPU hours:
+# 100 shards of 10 landings, one core each (the shard size changes no result).
 # The paper's horizon and a finer mesh than the default study (the paper does not give its
-# mesh). Measured on this machine: OP_ref 1287 IPOPT iterations (about 10 min); OP_per 445-530
-# iterations, 105-175 s per landing with two solves sharing the 2 cores (see the issue notes).
+# mesh). Measured on this machine: OP_ref ~1200 IPOPT iterations (6-10 min), OP_per(0) ~2 min.
 ocp:
   mesh_step: 0.01
   mesh_fine_step: null
@@ -16,11 +16,12 @@ study:
   n: 1000
   seed: 20190101
   sd_deg: {trunk: 9.2, hip: 9.4, knee: 8.7, ankle: 5.2}
-  shard_size: 25
+  shard_size: 10
   threshold: 2000.0
   confidence: 0.95
   allow_failed_reference: false
 
+# about 3x the measured times and resident memory (see above)
 resources:
-  reference: {mem_mb: 6000, runtime: 240}
-  shard: {mem_mb: 4000, runtime: 30, runtime_per_landing: 30}
+  reference: {mem_mb: 3000, runtime: 45}
+  shard: {mem_mb: 3000, runtime: 10, runtime_per_landing: 15}

@@ -40,7 +40,6 @@ pytestmark = pytest.mark.slow
 CONFIG = "config/test.yaml"
 REQUIRE = os.environ.get("SKIACL_REQUIRE_SLURM") == "1"
 RUN_TIMEOUT_S = 900  # one Snakemake run; the process group is killed (SIGKILL) after that
-SOLVE_TARGETS = ("results/base/landings.h5", "results/base/classification.csv", "results/base/summary.json")
 
 
 def copy_tree(dst: Path) -> Path:
@@ -122,13 +121,10 @@ def slurm_run(cluster, tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def local_run(tmp_path_factory):
-    """The same config run locally (2 cores): the solves, the merge and the classification."""
-    tree = copy_tree(tmp_path_factory.mktemp("local"))
-    t0 = time.perf_counter()
-    r = snakemake(tree, "--cores", "2", *SOLVE_TARGETS, "--configfile", CONFIG)
-    assert r.returncode == 0, r.stdout[-8000:]
-    return tree, time.perf_counter() - t0
+def local_run(tiny_study):
+    """The same config run locally on 2 cores: the session's shared tiny study (tests/conftest.py),
+    so CI solves the tiny study once locally, not once per module."""
+    return tiny_study, float("nan")
 
 
 # ----------------------------------------------------------------------------- the profile
@@ -209,7 +205,7 @@ def test_slurm_results_equal_a_local_run(slurm_run, local_run, capsys):
     classification and summary."""
     from skiacl.study.store import content_hash, read_landings
     s_tree, _, s_wall = slurm_run
-    l_tree, l_wall = local_run
+    l_tree, _ = local_run
     a = read_landings(l_tree / "results/base/landings.h5")
     b = read_landings(s_tree / "results/base/landings.h5")
     assert a["index"].tolist() == b["index"].tolist() == [0, 1, 2]
@@ -230,6 +226,6 @@ def test_slurm_results_equal_a_local_run(slurm_run, local_run, capsys):
     for k in ("status", "iterations", "config_hash", "touchdown_s", "t1_s"):
         assert rb[k] == ra[k], k
     assert rb["objective"] == pytest.approx(ra["objective"], rel=1e-9)
-    say(capsys, f"local run of the solves: {l_wall:.1f} s, SLURM run of everything: {s_wall:.1f} s; "
+    say(capsys, f"SLURM run of everything: {s_wall:.1f} s (local run: the session's shared tiny study); "
                 f"statuses {b['status'].tolist()}; landings bitwise equal to the local run's: {same_bits} "
                 f"(sha256 {content_hash(s_tree / 'results/base/landings.h5')[:12]})")

@@ -1,11 +1,12 @@
 """The whole Snakemake workflow, end to end, on the tiny config (config/test.yaml), driven by the
 real ``snakemake`` CLI in a temporary copy of the workflow (results never land in the repository).
 
-The tiny config's solves are capped at 60 IPOPT iterations on a coarse mesh and do not converge:
-every landing is a legitimate *failed* result stored with its status. So that the analysis is
-also tested on included landings, one test marks the stored landings as converged (a doctored
-copy of the merged file) and checks that only the analysis reruns and that classification and
-statistics match an independent recomputation.
+The tiny config (3 landings, 20 ms mesh, 0.06 s after touchdown) is solved for real; some of its
+landings converge and some fail (a legitimate *failed* result stored with its status; which ones
+is whatever IPOPT does on this coarse, short horizon). So that the analysis is also tested on
+included landings, one test marks the stored landings as converged (a doctored copy of the merged
+file) and checks that only the analysis reruns and that classification and statistics match an
+independent recomputation.
 """
 from __future__ import annotations
 
