@@ -308,6 +308,13 @@ def max_residual(model, X: np.ndarray, h: float) -> float:
 
 
 # ---------------------------------------------------------------------------------------------
+def portable(path: str) -> str:
+    """A path with this environment's prefix replaced by ``<sys.prefix>`` (no machine paths in JSON)."""
+    import sys
+    prefix = str(Path(sys.prefix).resolve())
+    return path.replace(prefix, "<sys.prefix>", 1) if path.startswith(prefix) else path
+
+
 def loaded_libraries(patterns=("ipopt", "mumps", "blas", "lapack")) -> list[str]:
     """Shared libraries of IPOPT/MUMPS/BLAS mapped into this process (Linux)."""
     out = set()
@@ -315,7 +322,7 @@ def loaded_libraries(patterns=("ipopt", "mumps", "blas", "lapack")) -> list[str]
         for line in Path("/proc/self/maps").read_text().splitlines():
             p = line.split()[-1]
             if p.startswith("/") and any(s in Path(p).name.lower() for s in patterns):
-                out.add(str(Path(p).resolve()))
+                out.add(portable(str(Path(p).resolve())))
     except OSError:
         pass
     return sorted(out)
@@ -328,7 +335,7 @@ def versions() -> dict:
 
     v = {"python": platform.python_version(), "numpy": np.__version__, "sympy": sympy.__version__,
          "casadi": casadi.__version__, "cyipopt": cyipopt.__version__,
-         "cyipopt_ipopt": ".".join(map(str, cyipopt.IPOPT_VERSION)), "cyipopt_file": cyipopt.__file__}
+         "cyipopt_ipopt": ".".join(map(str, cyipopt.IPOPT_VERSION)), "cyipopt_file": portable(cyipopt.__file__)}
     for pkg in ("opty", "Cython", "skiacl"):
         try:
             v[pkg] = metadata.version(pkg)

@@ -19,7 +19,6 @@ import importlib.util
 import json
 import os
 import re
-import shutil
 import signal
 import subprocess
 import sys
@@ -34,20 +33,13 @@ from skiacl.config import REPO_ROOT
 
 sys.path.insert(0, str(Path(__file__).parent))
 from slurm_cluster import PARTITION, LocalSlurm, SlurmUnavailable, why_unavailable  # noqa: E402
+from test_workflow_e2e import copy_tree  # noqa: E402  (the same workflow files the e2e runs use)
 
 pytestmark = pytest.mark.slow
 
 CONFIG = "config/test.yaml"
 REQUIRE = os.environ.get("SKIACL_REQUIRE_SLURM") == "1"
 RUN_TIMEOUT_S = 900  # one Snakemake run; the process group is killed (SIGKILL) after that
-
-
-def copy_tree(dst: Path) -> Path:
-    dst.mkdir(parents=True, exist_ok=True)
-    shutil.copy2(REPO_ROOT / "Snakefile", dst / "Snakefile")
-    for d in ("workflow", "config", "profiles", "data"):
-        shutil.copytree(REPO_ROOT / d, dst / d, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-    return dst
 
 
 def snakemake(cwd: Path, *args: str, env: dict | None = None, timeout: float = RUN_TIMEOUT_S):
