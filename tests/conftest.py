@@ -15,3 +15,11 @@ def tiny_study(tmp_path_factory) -> Path:
     tree = copy_tree(tmp_path_factory.mktemp("study"))
     run(tree, "--configfile", CONFIG, label="tiny study, full run")
     return tree
+
+
+def pytest_configure(config):
+    """One library cache for compiled interval derivatives per test session (a fresh one: the
+    first build compiles, as on a new machine); subprocesses (snakemake) inherit it."""
+    import os
+    import tempfile
+    os.environ.setdefault("SKIACL_CACHE", tempfile.mkdtemp(prefix="skiacl-cache-"))

@@ -120,6 +120,29 @@ properties:
           warm-start pushes 1e-6)
         type: object
         default: {}
+      derivatives:
+        enum: [compiled, sx]
+        default: compiled
+        description: >-
+          how IPOPT gets the constraint Jacobian and Lagrangian Hessian: "compiled" (one
+          interval's derivatives generated as C, compiled once with gcc, cached by content hash,
+          mapped over the mesh) or "sx" (CasADi's virtual machine on the whole expanded graph).
+          Same NLP, same derivatives to rounding; "compiled" is faster per iteration
+      codegen:
+        description: "C compilation of the interval derivatives (derivatives: compiled)"
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          cache_dir:
+            type: [string, "null"]
+            default: null
+            description: "library cache; null: $SKIACL_CACHE or ~/.cache/skiacl"
+          compiler: {type: string, minLength: 1, default: gcc}
+          flags:
+            type: array
+            items: {type: string}
+            default: ["-O1"]
   study:
     description: The Monte Carlo study around the reference landing (method.md, Steps 2-4).
     type: object

@@ -198,7 +198,8 @@ class Transcription:
 
 
 def build_transcription(model: SkierModel, mesh: Mesh, objective, n_param: int = 0,
-                        ipopt_options: dict | None = None, scale: np.ndarray | None = None) -> Transcription:
+                        ipopt_options: dict | None = None, scale: np.ndarray | None = None,
+                        derivatives: str = "sx", codegen: dict | None = None, log=print) -> Transcription:
     """Build the midpoint-rule NLP and its IPOPT solver.
 
     ``objective(X, U, P, mesh) -> (total, terms)`` builds the cost from symbolic states (nx, N+1),
@@ -206,6 +207,11 @@ def build_transcription(model: SkierModel, mesh: Mesh, objective, n_param: int =
     solve. ``ipopt_options`` are passed as ``ipopt.<key>``. ``model`` needs only ``nx``, ``nu`` and
     an implicit ``residual(x, xdot, u)`` casadi Function when ``scale`` (per-state variable
     scale, default :func:`state_scale`) is given, so other implicit models can use the engine.
+
+    ``derivatives``: ``"sx"`` lets CasADi derive the constraint Jacobian and Lagrangian Hessian of
+    the whole expanded graph (evaluated by its virtual machine); ``"compiled"`` uses one interval's
+    derivatives compiled to C and mapped over the mesh (:mod:`skiacl.ocp.stagecode`; ``codegen``
+    gives ``cache_dir``, ``compiler`` and ``flags``). Both give the same NLP.
     """
     t0 = time.perf_counter()
     n = mesh.n
@@ -221,6 +227,17 @@ def build_transcription(model: SkierModel, mesh: Mesh, objective, n_param: int =
     z = ca.vertcat(ca.vec(Zx), ca.vec(U))
     opts = {"ipopt." + k: v for k, v in (ipopt_options or {}).items()}
     opts.setdefault("print_time", False)
+    if derivatives == "compiled":
+        from .stagecode import nlp_derivatives
+        cg = dict(codegen or {})
+        hf = ca.Function("objective_hessian", [z, P], [ca.triu(ca.hessian(total, z)[0])])
+        der = nlp_derivatives(model.residual, model.nx, model.nu, scale, mesh.steps, hf, n_param,
+                              cache_dir=cg.get("cache_dir"), cc=cg.get("compiler", "gcc"),
+                              flags=tuple(cg.get("flags", ("-O1",))), log=log)
+        opts["jac_g"] = der.jac_g
+        opts["hess_lag"] = der.hess_lag
+    elif derivatives != "sx":
+        raise ValueError(f"derivatives must be 'sx' or 'compiled', got {derivatives!r}")
     nlp = {"x": z, "f": total, "g": g, "p": P}
     solver = ca.nlpsol("solver", "ipopt", nlp, opts)
     nlp_g = ca.Function("nlp_g", [z], [g])

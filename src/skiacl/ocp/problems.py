@@ -284,7 +284,8 @@ def solve_reference(model: SkierModel, data: TrackingData, s: OcpSettings, log: 
         return j1 + j2, [("J1", j1), ("J2", j2)]
 
     log(f"OP_ref: building NLP, {mesh.describe()}")
-    tr = build_transcription(model, mesh, objective, ipopt_options=s.ipopt_options())
+    tr = build_transcription(model, mesh, objective, ipopt_options=s.ipopt_options(),
+                             derivatives=s.derivatives, codegen=s.codegen, log=log)
     log(f"OP_ref: built in {tr.build_seconds:.1f} s ({tr.n_var} variables, {tr.n_con} constraints)")
     X0, U0 = guess_from_data(model, mesh, data, s.guess_cutoff_hz)
     lo, hi = default_bounds(model)
@@ -470,7 +471,8 @@ class PerturbedProblem:
                                  f"{self.mesh.n + 1}: it belongs to another mesh")
         log(f"OP_per: building NLP, {self.mesh.describe()}")
         self.tr = build_transcription(model, self.mesh, per_objective(model, self.s),
-                                      ipopt_options=self.s.ipopt_options(True, warm=warm))
+                                      ipopt_options=self.s.ipopt_options(True, warm=warm),
+                                      derivatives=self.s.derivatives, codegen=self.s.codegen, log=log)
         log(f"OP_per: built in {self.tr.build_seconds:.1f} s ({self.tr.n_var} variables, {self.tr.n_con} constraints)")
         self.posture_idx = np.array([coordinate_of(model, n) for n in POSTURE])
 

@@ -32,6 +32,12 @@ def _default_ipopt_warm() -> dict:
             "warm_start_slack_bound_frac": 1e-6, "warm_start_mult_bound_push": 1e-6}
 
 
+def _default_codegen() -> dict:
+    # -O1: gcc needs 31 s for the 4.8 MB of C of one interval's derivatives (measured); the
+    # compiled Hessian evaluates 8.7x faster than CasADi's SX virtual machine at N = 48.
+    return {"cache_dir": None, "compiler": "gcc", "flags": ["-O1"]}
+
+
 @dataclass
 class OcpSettings:
     """Mesh, objective weights, boundary-condition choices and solver options.
@@ -59,6 +65,8 @@ class OcpSettings:
     ipopt: dict = field(default_factory=_default_ipopt)
     ipopt_per: dict = field(default_factory=dict)
     ipopt_warm: dict = field(default_factory=_default_ipopt_warm)
+    derivatives: str = "compiled"
+    codegen: dict = field(default_factory=_default_codegen)
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any] | None) -> "OcpSettings":
@@ -70,7 +78,7 @@ class OcpSettings:
             raise ValueError(f"ocp: unknown setting(s) {sorted(unknown)}; expected some of {sorted(known)}")
         s = cls()
         for k, v in d.items():
-            if k in ("sigma", "ipopt", "ipopt_warm"):
+            if k in ("sigma", "ipopt", "ipopt_warm", "codegen"):
                 merged = dict(getattr(s, k))
                 merged.update(v or {})
                 v = merged
