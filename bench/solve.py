@@ -12,7 +12,8 @@ process. One thread per process (OMP/OpenBLAS pinned to 1 before numpy and casad
 --reference reuses a solved OP_ref (its stored settings must match the config's mesh); without it
 OP_ref is solved first and timed. --compare also solves the first `--compare-n` landings with the
 first working version's OP_per settings (warm start from OP_ref's trajectory, primal only, the
-perturbation as a linear ramp: ``warm_start_from: reference, per_guess: ramp``) and reports the
+perturbation as a linear ramp, CasADi SX derivatives: ``warm_start_from: reference, per_guess: ramp,
+derivatives: sx``) and reports the
 speed-up ratio on the same landings. --workers 2 measures throughput: one process solving
 `--throughput-n` landings, then two processes each solving the same landings at the same time.
 """
@@ -34,7 +35,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 PAPER_SD = {"trunk": 9.2, "hip": 9.4, "knee": 8.7, "ankle": 5.2}  # deg, Barone et al. 1999 via the paper
-FIRST_VERSION = {"warm_start_from": "reference", "per_guess": "ramp"}
+FIRST_VERSION = {"warm_start_from": "reference", "per_guess": "ramp", "derivatives": "sx"}
 
 
 def _peak_rss_mib() -> float:
@@ -89,24 +90,47 @@ def solve_variant(model, ref, s, eps: np.ndarray, indices, label: str, base=None
         c0 = time.process_time()
         r = prob.solve(eps[i], index=int(i), log=lambda m: print(f"[{label}] {m}", flush=True)).record
         rows.append(_row(int(i), r) | {"cpu_seconds": time.process_time() - c0})
+    out = summarise(label, s, rows)
+    out.update({"op_per_0_seconds": setup_base if base is not None else 0.0,
+                "op_per_0_iterations": None if base is None else base.iterations,
+                "build_seconds": prob.tr.build_seconds, "peak_rss_mib": _peak_rss_mib()})
+    return out, base
+
+
+def apply_variant(s, changes: dict):
+    """Settings with a variant's changes: keys naming an OcpSettings field (e.g. ``derivatives``,
+    ``per_guess``) set that field; every other key is an IPOPT option added to ``ipopt_warm``."""
+    from dataclasses import fields
+    vs = copy.deepcopy(s)
+    names = {f.name for f in fields(vs)}
+    for k, v in changes.items():
+        if k in names:
+            setattr(vs, k, v)
+        else:
+            vs.ipopt_warm[k] = v
+    return vs
+
+
+def summarise(label: str, s, rows: list) -> dict:
+    """Median / 90th percentile wall and CPU seconds, iterations, statuses of solved landings."""
     wall = np.array([r["wall_seconds"] for r in rows])
     cpu = np.array([r["cpu_seconds"] for r in rows])
     ok = np.array([r["status"] in ("converged", "acceptable") for r in rows])
     fn = np.array([r["timing"].get("function_seconds", np.nan) for r in rows])
-    return {"label": label, "settings": {k: getattr(s, k) for k in ("warm_start_from", "per_guess", "homotopy_steps")},
-            "ipopt": s.ipopt_options(True, warm=s.warm_start_from == "op_per_0"),
-            "op_per_0_seconds": setup_base if base is not None else 0.0,
-            "op_per_0_iterations": None if base is None else base.iterations,
-            "build_seconds": prob.tr.build_seconds, "n": len(rows),
+    return {"label": label, "settings": {k: getattr(s, k) for k in ("warm_start_from", "per_guess", "homotopy_steps",
+                                                                      "derivatives")},
+            "ipopt": s.ipopt_options(True, warm=s.warm_start_from == "op_per_0"), "n": len(rows),
             "median_wall_seconds": float(np.median(wall)), "p90_wall_seconds": float(np.percentile(wall, 90)),
             "mean_wall_seconds": float(wall.mean()), "max_wall_seconds": float(wall.max()),
             "median_cpu_seconds": float(np.median(cpu)), "p90_cpu_seconds": float(np.percentile(cpu, 90)),
+            "mean_cpu_seconds": float(cpu.mean()),
             "median_iterations": float(np.median([r["iterations"] for r in rows])),
             "converged_fraction": float(ok.mean()),
             "statuses": {k: int(sum(r["status"] == k for r in rows)) for k in ("converged", "acceptable", "failed")},
+            "failed": [{"index": r["index"], "return_status": r["return_status"], "attempts": r["attempts"]}
+                       for r in rows if r["status"] == "failed"],
             "retried": int(sum(any(a.startswith("homotopy") for a in r["attempts"]) for r in rows)),
-            "function_eval_share": float(np.nansum(fn) / wall.sum()),
-            "peak_rss_mib": _peak_rss_mib(), "landings": rows}, base
+            "function_eval_share": float(np.nansum(fn) / wall.sum()), "landings": rows}
 
 
 def _worker(args) -> dict:
@@ -116,6 +140,23 @@ def _worker(args) -> dict:
     t0 = time.perf_counter()
     out, _ = solve_variant(model, ref, s, eps, indices, f"worker{os.getpid()}", base=ref.base)
     out["elapsed_seconds"] = time.perf_counter() - t0
+    return out
+
+
+def study_slice(config, reference, n: int, seed: int, s) -> dict:
+    """Landings 0..n-1 solved by two processes at once (even and odd indices), as two shards of the
+    study would be; per-landing rows merged in index order, plus the slice's wall time."""
+    ctx = mp.get_context("spawn")
+    t0 = time.perf_counter()
+    with ctx.Pool(2) as pool:
+        parts = pool.map(_worker, [(config, reference, list(range(j, n, 2)), seed) for j in (0, 1)])
+    elapsed = time.perf_counter() - t0
+    rows = sorted((r for part in parts for r in part["landings"]), key=lambda r: r["index"])
+    out = summarise("tuned", s, rows)
+    out.update({"elapsed_seconds": elapsed, "build_seconds": max(p["build_seconds"] for p in parts),
+                "peak_rss_mib": max(p["peak_rss_mib"] for p in parts),
+                "peak_rss_mib_per_process": [p["peak_rss_mib"] for p in parts],
+                "op_per_0_seconds": 0.0, "op_per_0_iterations": None})
     return out
 
 
@@ -156,8 +197,12 @@ def main() -> dict:
     ap.add_argument("--compare", action="store_true", help="also run the first version's settings")
     ap.add_argument("--compare-n", type=int, default=10)
     ap.add_argument("--variant", action="append", default=[], metavar="NAME=JSON",
-                    help="extra variant on the --compare-n landings: ipopt_warm overrides, e.g. "
+                    help="extra variant on the --compare-n landings: OcpSettings fields or IPOPT "
+                         "options (added to ipopt_warm), e.g. 'sx={\"derivatives\": \"sx\"}' or "
                          "'negcurv={\"neg_curv_test_tol\": 1e-11}'")
+    ap.add_argument("--jobs", type=int, default=1, choices=(1, 2),
+                    help="solve the --n landings in this many processes at once (a slice of the study as "
+                         "snakemake --cores 2 runs it; needs --reference); reports the slice's wall time")
     ap.add_argument("--workers", type=int, default=1, choices=(1, 2))
     ap.add_argument("--throughput-n", type=int, default=4)
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "solve.json"))
@@ -169,7 +214,22 @@ def main() -> dict:
            "threads_per_process": 1, "config_file": args.config, "ocp": cfg["ocp"],
            "mesh": ref.mesh.sub(ref.k1).describe(), "reference": ref_info,
            "n": args.n, "seed": args.seed, "sd_deg": PAPER_SD}
-    tuned, base = solve_variant(model, ref, s, eps, range(args.n), "tuned")
+    if args.jobs == 2:
+        if args.reference is None:
+            raise SystemExit("--jobs 2 needs --reference (each process loads it)")
+        tuned, base = study_slice(args.config, args.reference, args.n, args.seed, s), ref.base
+        n_study = int(cfg["study"]["n"])
+        setup = float(ref.record.wall_seconds) + (0.0 if ref.base is None else float(ref.base.wall_seconds))
+        per_landing = tuned["elapsed_seconds"] / args.n
+        out["study_extrapolation"] = {
+            "config_n": n_study, "jobs": 2, "slice_landings": args.n, "slice_elapsed_seconds": tuned["elapsed_seconds"],
+            "elapsed_seconds_per_landing": per_landing, "reference_and_op_per_0_seconds": setup,
+            "study_hours": (n_study * per_landing + setup) / 3600.0,
+            "how": "wall time of the slice (2 processes, each loading the reference and building OP_per once) "
+                   "per landing, times the config's n, plus the OP_ref and OP_per(0) solve times stored in the "
+                   "reference file; merge, classification, statistics and figures (seconds) not included"}
+    else:
+        tuned, base = solve_variant(model, ref, s, eps, range(args.n), "tuned")
     out["tuned"] = tuned
     for k in ("median_wall_seconds", "p90_wall_seconds", "median_cpu_seconds", "p90_cpu_seconds",
               "median_iterations", "converged_fraction",
@@ -195,8 +255,7 @@ def main() -> dict:
     m = min(args.compare_n, args.n)
     for spec in args.variant:
         name, _, js = spec.partition("=")
-        vs = copy.deepcopy(s)
-        vs.ipopt_warm.update(json.loads(js))
+        vs = apply_variant(s, json.loads(js))
         var, _ = solve_variant(model, ref, vs, eps, range(m), name, base=base)
         out.setdefault("variants", {})[name] = var
         tuned_same = [r["cpu_seconds"] for r in tuned["landings"][:m]]
