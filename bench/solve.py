@@ -235,6 +235,13 @@ def main() -> dict:
               "median_iterations", "converged_fraction",
               "function_eval_share", "peak_rss_mib"):
         out[k] = tuned[k]
+    _save(out | {"partial": "comparisons still running"}, args.out)  # the slice is kept if a comparison dies
+    # landings the comparisons use for the tuned settings: with --jobs 2 they were solved two at a
+    # time, so they are solved again alone (one process, like the compared variants)
+    alone = tuned
+    if args.jobs == 2 and (args.compare or args.variant):
+        alone, _ = solve_variant(model, ref, s, eps, range(min(args.compare_n, args.n)), "tuned_alone", base=ref.base)
+        out["tuned_alone"] = alone
     if args.compare:
         first_s = copy.deepcopy(s)
         for k, v in FIRST_VERSION.items():
@@ -242,35 +249,40 @@ def main() -> dict:
         m = min(args.compare_n, args.n)
         first, _ = solve_variant(model, ref, first_s, eps, range(m), "first")
         out["first"] = first
-        same = [r["wall_seconds"] for r in tuned["landings"][:m]]
+        same = [r["wall_seconds"] for r in alone["landings"][:m]]
         out["compare"] = {"landings": m, "first_total_seconds": sum(r["wall_seconds"] for r in first["landings"]),
                           "tuned_total_seconds": float(sum(same)),
                           "tuned_total_incl_op_per_0_seconds": float(sum(same)) + tuned["op_per_0_seconds"],
                           "speedup_total": sum(r["wall_seconds"] for r in first["landings"]) / float(sum(same)),
                           "speedup_total_cpu": sum(r["cpu_seconds"] for r in first["landings"])
-                          / sum(r["cpu_seconds"] for r in tuned["landings"][:m]),
+                          / sum(r["cpu_seconds"] for r in alone["landings"][:m]),
                           "speedup_median": first["median_wall_seconds"] / float(np.median(same)),
                           "first_median_iterations": first["median_iterations"],
-                          "tuned_median_iterations": float(np.median([r["iterations"] for r in tuned["landings"][:m]]))}
+                          "tuned_median_iterations": float(np.median([r["iterations"] for r in alone["landings"][:m]]))}
     m = min(args.compare_n, args.n)
     for spec in args.variant:
         name, _, js = spec.partition("=")
         vs = apply_variant(s, json.loads(js))
         var, _ = solve_variant(model, ref, vs, eps, range(m), name, base=base)
         out.setdefault("variants", {})[name] = var
-        tuned_same = [r["cpu_seconds"] for r in tuned["landings"][:m]]
+        tuned_same = [r["cpu_seconds"] for r in alone["landings"][:m]]
         var["vs_tuned_cpu_ratio"] = float(sum(tuned_same) / sum(r["cpu_seconds"] for r in var["landings"]))
     if args.workers == 2:
         if args.reference is None:
             raise SystemExit("--workers 2 needs --reference (each worker loads it)")
         out["throughput"] = throughput(args.config, args.reference, args.throughput_n, args.seed)
-    print(json.dumps({k: v for k, v in out.items() if k not in ("tuned", "first", "variants")}, indent=2, default=str))
-    dest = Path(args.out)
+    print(json.dumps({k: v for k, v in out.items() if k not in ("tuned", "tuned_alone", "first", "variants")}, indent=2, default=str))
+    _save(out, args.out)
+    return out
+
+
+def _save(out: dict, path: str) -> None:
+    """Write the results JSON atomically (temporary file, then rename)."""
+    dest = Path(path)
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = dest.with_name(dest.name + ".tmp")
     tmp.write_text(json.dumps(out, indent=2, default=str) + "\n")
     os.replace(tmp, dest)
-    return out
 
 
 if __name__ == "__main__":

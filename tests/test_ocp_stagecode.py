@@ -150,3 +150,32 @@ def test_solution_does_not_depend_on_derivative_evaluation(tmp_path):
     assert out[1]["f"] == pytest.approx(out[0]["f"], rel=1e-8)
     np.testing.assert_allclose(out[1]["z"], out[0]["z"], atol=1e-6)
     assert abs(out[1]["stats"]["iter_count"] - out[0]["stats"]["iter_count"]) <= 1
+
+
+def _compile_in_child(args):
+    cache, q = args
+    x = ca.SX.sym("x", 3)
+    f = ca.Function("skiacl_test_race", [x], [ca.sin(x) * x])
+    logs = []
+    path = compile_cached([f], cache, log=logs.append)
+    q.put((str(path), len(logs)))
+
+
+def test_concurrent_processes_compile_once(tmp_path):
+    """Two processes asking for the same library at once: one compiles, the other waits on the lock
+    and loads the finished file; no temporary file is left."""
+    import multiprocessing as mp
+    ctx = mp.get_context("fork")
+    q = ctx.Queue()
+    procs = [ctx.Process(target=_compile_in_child, args=((tmp_path, q),)) for _ in range(2)]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join(120)
+    results = [q.get(timeout=5) for _ in procs]
+    assert all(p.exitcode == 0 for p in procs)
+    assert results[0][0] == results[1][0]
+    assert sorted(n for _, n in results) == [0, 1]
+    ext = ca.external("skiacl_test_race", results[0][0])
+    np.testing.assert_allclose(np.array(ext([1.0, 2.0, 3.0])).ravel(), np.sin([1, 2, 3]) * [1, 2, 3])
+    assert not list(tmp_path.glob("*.tmp"))

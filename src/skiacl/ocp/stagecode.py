@@ -62,7 +62,8 @@ def _compiler_id(cc: str) -> str:
     try:
         return subprocess.run([cc, "--version"], capture_output=True, text=True, check=True).stdout.splitlines()[0]
     except (OSError, subprocess.CalledProcessError, IndexError) as exc:
-        raise RuntimeError(f"C compiler {cc!r} not usable: {exc}") from exc
+        raise RuntimeError(f"C compiler {cc!r} (ocp.codegen.compiler) not usable: {exc}; install it or set "
+                           f"ocp.derivatives: sx to run without compiled derivatives") from exc
 
 
 def compile_cached(functions: list[ca.Function], cache_dir: str | Path | None = None, cc: str = "gcc",
@@ -86,23 +87,23 @@ def compile_cached(functions: list[ca.Function], cache_dir: str | Path | None = 
         lib = cache / f"stagecode_{key}.so"
         if lib.exists():
             return lib
-        with open(cache / f"stagecode_{key}.lock", "w") as lock:
-            fcntl.flock(lock, fcntl.LOCK_EX)
+        with open(cache / f"stagecode_{key}.lock", "w") as lock:  # closing it releases the lock
             try:
-                if lib.exists():  # another process compiled it while we waited
-                    return lib
-                shutil.copy(src, cache / f"stagecode_{key}.c")
-                part = cache / f"stagecode_{key}.so.{os.getpid()}.tmp"
-                log(f"compiling interval derivatives ({src.stat().st_size / 1e6:.1f} MB of C, {cc} "
-                    f"{' '.join(flags)}) into {lib}")
-                res = subprocess.run([cc, *flags, "-fPIC", "-shared", "-o", str(part), str(src), "-lm"],
-                                     capture_output=True, text=True)
-                if res.returncode != 0:
-                    part.unlink(missing_ok=True)
-                    raise RuntimeError(f"{cc} failed on {cache / f'stagecode_{key}.c'}: {res.stderr[-2000:]}")
-                os.replace(part, lib)
-            finally:
-                fcntl.flock(lock, fcntl.LOCK_UN)
+                fcntl.flock(lock, fcntl.LOCK_EX)
+            except OSError:  # file systems without locks: compile anyway, the rename stays atomic
+                pass
+            if lib.exists():  # another process compiled it while we waited
+                return lib
+            shutil.copy(src, cache / f"stagecode_{key}.c")
+            part = cache / f"stagecode_{key}.so.{os.getpid()}.tmp"
+            log(f"compiling interval derivatives ({src.stat().st_size / 1e6:.1f} MB of C, {cc} "
+                f"{' '.join(flags)}) into {lib}")
+            res = subprocess.run([cc, *flags, "-fPIC", "-shared", "-o", str(part), str(src), "-lm"],
+                                 capture_output=True, text=True)
+            if res.returncode != 0:
+                part.unlink(missing_ok=True)
+                raise RuntimeError(f"{cc} failed on {cache / f'stagecode_{key}.c'}: {res.stderr[-2000:]}")
+            os.replace(part, lib)
     return lib
 
 
