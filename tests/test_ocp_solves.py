@@ -203,3 +203,21 @@ def test_perturbed_landing_meets_its_boundary_conditions(perturbed, reference):
     after = perturbed.mesh.midpoints >= rec.analysis.touchdown
     np.testing.assert_allclose(rec.analysis.peak_acl, rec.analysis.acl[:, after].max(axis=1))
     assert set(rec.analysis.igc_posture) == set(POSTURE)
+
+
+def test_multi_start_keeps_the_successful_solve_with_lowest_objective(model, perturbed, reference):
+    """ocp.extra_starts: the landing is solved again with other IPOPT options from the same warm
+    start; the kept record is the converged one with the lowest J2, never worse than one start."""
+    import re
+    from skiacl.ocp.problems import _replace
+    s = _replace(reference.settings, extra_starts=[{"mu_strategy": "adaptive"}, {"mu_init": 1e-2}])
+    multi = PerturbedProblem(model, reference, s, base=perturbed.base, log=lambda _m: None)
+    eps = np.array([3.0, -4.0, 3.0, 1.5, 2.0, -2.0, -1.0])
+    single = perturbed.solve(eps, index=1).record
+    rec = multi.solve(eps, index=1).record
+    assert rec.ok, rec.attempts
+    j2 = [float(m) for a in rec.attempts for m in re.findall(r"J2=([0-9.eE+-]+)", a)]
+    assert len(j2) >= 2 and rec.attempts[-1].startswith("best:")
+    assert rec.objective == pytest.approx(min(j2), rel=1e-5)
+    assert rec.objective <= single.objective * (1 + 1e-9)
+    assert max_dynamics_violation(model, multi.mesh, rec.X, rec.U) < 1e-6

@@ -120,6 +120,15 @@ properties:
           warm-start pushes 1e-6)
         type: object
         default: {}
+      extra_starts:
+        type: array
+        default: []
+        items: {type: object}
+        description: >-
+          multi-start for OP_per: each entry is a set of IPOPT options (merged over OP_per's);
+          every landing is solved again from the same warm start with each, and the successful
+          solve with the lowest J2 is kept (OP_per has several local optima). [] = one start.
+          Costs one more solve per entry, e.g. [{mu_strategy: adaptive}]
       derivatives:
         enum: [compiled, sx]
         default: compiled

@@ -474,6 +474,13 @@ class PerturbedProblem:
                                       ipopt_options=self.s.ipopt_options(True, warm=warm),
                                       derivatives=self.s.derivatives, codegen=self.s.codegen, log=log)
         log(f"OP_per: built in {self.tr.build_seconds:.1f} s ({self.tr.n_var} variables, {self.tr.n_con} constraints)")
+        # multi-start: the same NLP with other IPOPT options, solved from the same warm start
+        self.extra = []
+        for j, over in enumerate(self.s.extra_starts or []):
+            opts = self.s.ipopt_options(True, warm=warm) | dict(over)
+            self.extra.append(build_transcription(model, self.mesh, per_objective(model, self.s), ipopt_options=opts,
+                                                  derivatives=self.s.derivatives, codegen=self.s.codegen, log=log))
+            log(f"OP_per: extra start {j + 1} with {dict(over)}")
         self.posture_idx = np.array([coordinate_of(model, n) for n in POSTURE])
 
     def state_bounds(self, eps_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -553,17 +560,36 @@ class PerturbedProblem:
         return self._lmt
 
     def _attempt(self, eps_rad: np.ndarray, X0: np.ndarray, U0: np.ndarray, attempts: list,
-                 label: str, lam: tuple | None = None) -> tuple[SolveRecord, tuple | None]:
+                 label: str, lam: tuple | None = None, tr: Transcription | None = None) -> tuple[SolveRecord, tuple | None]:
+        tr = tr or self.tr
         xl, xh = self.state_bounds(eps_rad)
-        lbx, ubx = self.tr.bounds(xl, xh)
-        z0 = np.clip(self.tr.pack(X0, U0), lbx, ubx)
+        lbx, ubx = tr.bounds(xl, xh)
+        z0 = np.clip(tr.pack(X0, U0), lbx, ubx)
         if lam is None and self.base is not None:
             lam = (self.base.lam_x, self.base.lam_g)
-        sol = self.tr.solve(z0, lbx, ubx, lam_x0=None if lam is None else lam[0],
-                            lam_g0=None if lam is None else lam[1])
+        sol = tr.solve(z0, lbx, ubx, lam_x0=None if lam is None else lam[0],
+                       lam_g0=None if lam is None else lam[1])
         attempts.append(f"{label}:{sol['stats'].get('return_status')}")
-        return (_record(self.tr, sol, lbx, ubx, self.s.touchdown_threshold, attempts),
+        return (_record(tr, sol, lbx, ubx, self.s.touchdown_threshold, attempts),
                 (sol["lam_x"], sol["lam_g"]))
+
+    def _best_of_starts(self, eps: np.ndarray, rec: SolveRecord, attempts: list) -> SolveRecord:
+        """With ``extra_starts``: solve again with each start's IPOPT options from the same warm
+        start and keep the successful solve with the lowest objective (J2); ties keep the first.
+        Every start's status and objective is listed in ``attempts``; the winner is named last."""
+        if not self.extra:
+            return rec
+        best, name = rec, "warm_start"
+        attempts[-1] += f":J2={rec.objective:.6g}" if rec.ok else ""
+        for j, tr in enumerate(self.extra, start=1):
+            r, _ = self._attempt(eps, *self.guess(eps), attempts, f"start_{j}", tr=tr)
+            if r.ok:
+                attempts[-1] += f":J2={r.objective:.6g}"
+            if r.ok and (not best.ok or r.objective < best.objective):
+                best, name = r, f"start_{j}"
+        attempts.append(f"best:{name}")
+        best.attempts = attempts
+        return best
 
     def solve(self, eps_deg, index: int = -1, log: Log | None = None) -> LandingResult:
         """Solve OP_per(eps) (eps in degrees, POSTURE order). Never raises on solver failure: a
@@ -589,6 +615,7 @@ class PerturbedProblem:
                         break
                     X, U, done = rec_j.X, rec_j.U, target
                     rec = rec_j
+            rec = self._best_of_starts(eps, rec, attempts)
             rec.wall_seconds = time.perf_counter() - t0
         except Exception as exc:  # a crash inside the solver is a failed landing, not a dead batch
             nan = np.full((self.model.nx, self.mesh.n + 1), np.nan)

@@ -66,6 +66,7 @@ class OcpSettings:
     ipopt_per: dict = field(default_factory=dict)
     ipopt_warm: dict = field(default_factory=_default_ipopt_warm)
     derivatives: str = "compiled"
+    extra_starts: list = field(default_factory=list)
     codegen: dict = field(default_factory=_default_codegen)
 
     @classmethod
