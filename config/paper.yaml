@@ -2,10 +2,12 @@
 # 1999, threshold 2000 N. Use with
 #   snakemake --configfile config/paper.yaml --cores N   (or a cluster profile)
 # Merged over config/config.yaml. At about 15 min per OP_per solve (the paper's figure) this was
-# ~250 CPU hours; here about 2-5 min per solve (bench/results/solve_paper.json), ~40-80 CPU hours:
+# ~250 CPU hours; here a median 54 s and a 90th percentile 73 s of CPU per solve, at most 195 s
+# over 50 landings (bench/results/solve_paper.json, version 0.3.0), ~15 CPU hours:
 # 100 shards of 10 landings, one core each (the shard size changes no result).
 # The paper's horizon and a finer mesh than the default study (the paper does not give its
-# mesh). Measured on this machine: OP_ref ~1200 IPOPT iterations (6-10 min), OP_per(0) ~2 min.
+# mesh). Measured on this machine: OP_ref ~1240 IPOPT iterations (about 4 min), OP_per(0) about
+# 1 min, peak memory of a solving process 231 MiB.
 ocp:
   mesh_step: 0.01
   mesh_fine_step: null
@@ -21,7 +23,8 @@ study:
   confidence: 0.95
   allow_failed_reference: false
 
-# about 3x the measured times and resident memory (see above)
+# runtimes about 4x the measured (see above; a landing's worst case is 195 s); memory kept
+# generous because a Snakemake job adds its own interpreter to the solver's 231 MiB
 resources:
-  reference: {mem_mb: 3000, runtime: 45}
-  shard: {mem_mb: 3000, runtime: 10, runtime_per_landing: 15}
+  reference: {mem_mb: 3000, runtime: 20}
+  shard: {mem_mb: 3000, runtime: 10, runtime_per_landing: 5}
