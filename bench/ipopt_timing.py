@@ -34,11 +34,11 @@ PARTS = ("OverallAlgorithm", "UpdateHessian", "ComputeSearchDirection", "Compute
 
 def parse_log(text: str) -> dict:
     """CPU seconds of IPOPT's timing parts and its iteration / evaluation counts."""
-    out = {"cpu_seconds": {}, "counts": {}}
+    out = {"ipopt_cpu_seconds": {}, "counts": {}}
     for part in PARTS:
         m = re.search(r"^\s*" + re.escape(part) + r"\.*:\s*([0-9.]+) \(sys:\s*([0-9.]+) wall:\s*([0-9.]+)\)", text, re.M)
         if m:
-            out["cpu_seconds"][part] = float(m.group(1))
+            out["ipopt_cpu_seconds"][part] = float(m.group(1))
     for name, pat in (("iterations", r"Number of Iterations\.*:\s*(\d+)"),
                       ("hessian_evaluations", r"Number of Lagrangian Hessian evaluations\s*=\s*(\d+)"),
                       ("jacobian_evaluations", r"Number of equality constraint Jacobian evaluations\s*=\s*(\d+)"),
@@ -51,7 +51,7 @@ def parse_log(text: str) -> dict:
     out["iterations_with_regularisation"] = len(regs)
     out["restoration_iterations"] = len(re.findall(r"^\s*\d+r\s", text, re.M))
     it = out["counts"].get("iterations") or 1
-    out["per_iteration_ms"] = {k: 1e3 * v / it for k, v in out["cpu_seconds"].items()}
+    out["per_iteration_ms"] = {k: 1e3 * v / it for k, v in out["ipopt_cpu_seconds"].items()}
     return out
 
 
