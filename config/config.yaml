@@ -17,7 +17,8 @@ recording:
 # Optimal-control settings. The default study uses a coarse mesh (20 ms) on the paper-like horizon
 # (touchdown - 0.12 s to touchdown + 0.4 s; with + 0.2 s, 4 of 20 OP_per solves were infeasible)
 # so that it finishes in minutes; config/paper.yaml uses a 10 ms mesh
-# (touchdown - 0.15 s to + 0.4 s). Measured: OP_ref 1441 IPOPT iterations, 129-188 s; OP_per median 55 s.
+# (touchdown - 0.15 s to + 0.4 s). Measured (version 0.3.0, `snakemake --cores 2`): OP_ref 1500 IPOPT
+# iterations, 87 s; OP_per(0) 12 s; OP_per median 17 s, at most 36 s; the whole study 6 min.
 ocp:
   mesh_step: 0.02
   reference_before_touchdown: 0.12
