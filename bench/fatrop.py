@@ -27,7 +27,7 @@ from pathlib import Path  # noqa: E402
 import casadi as ca  # noqa: E402
 import numpy as np  # noqa: E402
 
-from solve import PAPER_SD, _draw, _save  # noqa: E402
+from solve import PAPER_SD, _draw, _load, _save  # noqa: E402
 
 
 def stage_nlp(model, mesh, scale, w_mus: float):
@@ -81,20 +81,14 @@ def main() -> dict:
     ap.add_argument("--max-iter", type=int, default=60)
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "fatrop.json"))
     args = ap.parse_args()
-    from skiacl.model import SkierModel
-    from skiacl.ocp import OcpSettings, PerturbedProblem
+    from skiacl.ocp import PerturbedProblem
     from skiacl.ocp.collocation import max_dynamics_violation
-    from skiacl.ocp.io import load_reference
     from skiacl.provenance import package_versions
-    from skiacl.studyconfig import load_study_config
 
-    cfg = load_study_config(args.config)
-    s = OcpSettings.from_dict(cfg["ocp"])
+    _, s, model, ref, _ = _load(args.config, args.reference)
     s.warm_start_from = "reference"  # both solvers start from the same primal guess, no duals
     s.ipopt = dict(s.ipopt, max_iter=args.max_iter)
     s.homotopy_steps = 1  # one attempt: the same iteration budget as fatrop
-    model = SkierModel.from_config(cfg["model_parameters"], cfg["model_overrides"])
-    ref = load_reference(args.reference)
     prob = PerturbedProblem(model, ref, s, log=lambda m: None)
     eps = np.radians(_draw(args.seed, args.index + 1)[args.index])
     X0, U0 = prob.guess(eps)

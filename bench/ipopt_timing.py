@@ -24,7 +24,7 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from solve import PAPER_SD, _draw, _save, apply_variant  # noqa: E402
+from solve import PAPER_SD, _draw, _load, _save, apply_variant  # noqa: E402
 
 PARTS = ("OverallAlgorithm", "UpdateHessian", "ComputeSearchDirection", "ComputeAcceptableTrialPoint",
          "CheckConvergence", "PDSystemSolverTotal", "LinearSystemBackSolve", "Function Evaluations",
@@ -65,16 +65,10 @@ def main() -> dict:
                     help="default: before={\"derivatives\": \"sx\"} and after={}")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "ipopt_timing.json"))
     args = ap.parse_args()
-    from skiacl.model import SkierModel
-    from skiacl.ocp import OcpSettings, PerturbedProblem
-    from skiacl.ocp.io import load_reference
+    from skiacl.ocp import PerturbedProblem
     from skiacl.provenance import package_versions
-    from skiacl.studyconfig import load_study_config
 
-    cfg = load_study_config(args.config)
-    s = OcpSettings.from_dict(cfg["ocp"])
-    model = SkierModel.from_config(cfg["model_parameters"], cfg["model_overrides"])
-    ref = load_reference(args.reference)
+    _, s, model, ref, _ = _load(args.config, args.reference)
     eps = _draw(args.seed, args.index + 1)[args.index]
     variants = args.variant or ['before={"derivatives": "sx"}', "after={}"]
     out = {"benchmark": "ipopt_timing", "versions": package_versions(), "config_file": args.config,

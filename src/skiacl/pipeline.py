@@ -395,8 +395,7 @@ def _perturbed_problem(cfg: Mapping, reference_h5: str | os.PathLike, *, print_l
     settings = OcpSettings.from_dict(cfg["ocp"])
     if print_level is not None:  # in every option set OP_per merges (ipopt_warm comes last)
         for name in ("ipopt_per", "ipopt_warm"):
-            if isinstance(getattr(settings, name, None), dict):
-                setattr(settings, name, {**getattr(settings, name), "print_level": int(print_level)})
+            setattr(settings, name, {**getattr(settings, name), "print_level": int(print_level)})
     return PerturbedProblem(_model(cfg), load_reference(reference_h5), settings, log=log)
 
 

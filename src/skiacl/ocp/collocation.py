@@ -229,11 +229,9 @@ def build_transcription(model: SkierModel, mesh: Mesh, objective, n_param: int =
     opts.setdefault("print_time", False)
     if derivatives == "compiled":
         from .stagecode import nlp_derivatives
-        cg = dict(codegen or {})
         hf = ca.Function("objective_hessian", [z, P], [ca.triu(ca.hessian(total, z)[0])])
         der = nlp_derivatives(model.residual, model.nx, model.nu, scale, mesh.steps, hf, n_param,
-                              cache_dir=cg.get("cache_dir"), cc=cg.get("compiler", "gcc"),
-                              flags=tuple(cg.get("flags", ("-O1",))), log=log)
+                              log=log, **(codegen or {}))
         opts["jac_g"] = der.jac_g
         opts["hess_lag"] = der.hess_lag
     elif derivatives != "sx":

@@ -20,6 +20,7 @@ through CasADi's ``jac_g`` and ``hess_lag`` options.
 from __future__ import annotations
 
 import fcntl
+import functools
 import hashlib
 import os
 import shutil
@@ -58,7 +59,9 @@ def interval_functions(residual: ca.Function, nx: int, nu: int, scale: np.ndarra
     return jac, hess
 
 
+@functools.lru_cache(maxsize=None)
 def _compiler_id(cc: str) -> str:
+    """The compiler's version line (part of the cache key), asked once per process."""
     try:
         return subprocess.run([cc, "--version"], capture_output=True, text=True, check=True).stdout.splitlines()[0]
     except (OSError, subprocess.CalledProcessError, IndexError) as exc:
@@ -127,20 +130,21 @@ class StageDerivatives:
 
 
 def nlp_derivatives(residual: ca.Function, nx: int, nu: int, scale: np.ndarray, steps: np.ndarray,
-                    objective_hessian: ca.Function, n_param: int, cache_dir=None, cc: str = "gcc",
-                    flags: tuple[str, ...] = ("-O1",), log=print) -> StageDerivatives:
+                    objective_hessian: ca.Function, n_param: int, cache_dir=None, compiler: str = "gcc",
+                    flags=("-O1",), log=print) -> StageDerivatives:
     """Jacobian of the constraints and upper-triangular Lagrangian Hessian of the collocation NLP
     with decision vector z = [vec(Zx); vec(U)] (Zx: nx x (N+1) scaled states, U: nu x N) and
     constraints g = vec(R), R[:, k] the residual of interval k (``steps[k]`` seconds).
 
-    ``objective_hessian(z, p) -> triu(d2 f/dz2)`` is the objective's part (cheap SX).
+    ``objective_hessian(z, p) -> triu(d2 f/dz2)`` is the objective's part (cheap SX);
+    ``cache_dir``, ``compiler`` and ``flags`` are the config's ``ocp.codegen`` keys.
     Signatures follow CasADi's nlpsol: ``jac_g(x, p) -> (g, jac_g_x)``,
     ``hess_lag(x, p, lam_f, lam_g) -> triu_hess_gamma_x_x``.
     """
     steps = np.asarray(steps, float)
     n = len(steps)
     jac1, hess1 = interval_functions(residual, nx, nu, scale)
-    lib = compile_cached([jac1, hess1], cache_dir, cc, flags, log)
+    lib = compile_cached([jac1, hess1], cache_dir, compiler, tuple(flags), log)
     jac_c = ca.external(jac1.name(), str(lib))
     hess_c = ca.external(hess1.name(), str(lib))
     nxz, nz = nx * (n + 1), nx * (n + 1) + nu * n
