@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import contextlib
 import copy
-import hashlib
 import json
 import os
 import sys
@@ -34,6 +33,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping, Sequence
 
 from .config import canonical_json
+from .fileio import sha256_file, write_json_atomic, write_text_atomic
 
 __all__ = ["THREAD_VARIABLES", "limit_threads", "job_environment", "deep_merge", "canonical",
            "variant_configs", "shard_ranges", "reference_config", "shard_config", "recording_is_synthetic",
@@ -219,44 +219,16 @@ def check_recordings(variants: Mapping[str, Mapping]) -> None:
 
 
 def _sha256(path: str | os.PathLike) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+    return sha256_file(path)
 
 
 def _write_json(path: str | os.PathLike, obj: Any) -> None:
-    """Atomic, human-readable JSON (sorted keys, NaN written as null)."""
-    def clean(o):
-        if isinstance(o, float) and o != o:
-            return None
-        if isinstance(o, dict):
-            return {str(k): clean(v) for k, v in o.items()}
-        if isinstance(o, (list, tuple)):
-            return [clean(v) for v in o]
-        if hasattr(o, "item") and not isinstance(o, (str, bytes)):
-            return clean(o.item())
-        return o
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        tmp.write_text(json.dumps(clean(obj), indent=2, sort_keys=True, allow_nan=False) + "\n", encoding="utf-8")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    """Atomic, human-readable JSON (sorted keys, NaN written as null; :mod:`skiacl.fileio`)."""
+    write_json_atomic(path, obj, nan_as_null=True)
 
 
 def _write_text(path: str | os.PathLike, text: str) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_text_atomic(path, text)
 
 
 def _read_json(path: str | os.PathLike) -> dict:
@@ -409,15 +381,8 @@ def run_reference(out_h5: str | os.PathLike, out_json: str | os.PathLike, record
 
 
 def _write_csv(frame, out_csv: str | os.PathLike) -> None:
-    """Write a DataFrame as CSV at full float precision, atomically (temporary file, then rename)."""
-    path = Path(out_csv)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        frame.to_csv(tmp, index=False, float_format="%.17g")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    """Write a DataFrame as CSV at full float precision, atomically (:mod:`skiacl.fileio`)."""
+    write_text_atomic(out_csv, frame.to_csv(index=False, float_format="%.17g"))
 
 
 def run_perturbations(out_csv: str | os.PathLike, *, n: int, seed: int, sd_deg: Mapping[str, float],

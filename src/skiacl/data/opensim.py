@@ -55,12 +55,13 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
+
+from ..fileio import write_text_atomic
 
 __all__ = ["GROUND_TARGETS", "Preset", "PRESETS", "preset_columns", "hip_offset_for", "FrameSettings",
            "ground_to_slope", "slope_to_ground", "resample_uniform", "preset_table", "write_example", "write_table",
@@ -361,25 +362,8 @@ def write_table(path: str | os.PathLike, columns: Mapping[str, np.ndarray], head
 
 
 def atomic_text(path: str | os.PathLike, text: str) -> Path:
-    """Write ``text`` to ``path`` atomically: a temporary file in the same directory, fsync, the
-    usual permissions (umask), ``os.replace``; nothing is left behind on an error."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    """Write ``text`` to ``path`` atomically (:func:`skiacl.fileio.write_text_atomic`)."""
+    return write_text_atomic(path, text)
 
 
 @dataclass

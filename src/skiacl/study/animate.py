@@ -36,6 +36,7 @@ matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from ..fileio import atomic_path, write_text_atomic  # noqa: E402
 from .figures import LEFT, RIGHT, _draw_skier, _named, _rot, _style, landing_peaks  # noqa: E402
 
 __all__ = ["LandingMotion", "state_at", "frame_times", "motion_from_reference", "motion_from_landings",
@@ -165,17 +166,12 @@ def _writer(path: Path, fps: float):
 
 def _save_animation(fig: Figure, update: Callable[[int], None], n: int, out: Path, fps: float, dpi: int) -> None:
     """Draw frames 0..n-1 with ``update`` and write them to ``out`` atomically."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f"{out.stem}.tmp{out.suffix}")  # the writers pick the format by the suffix
     writer = _writer(out, fps)
-    try:
+    with atomic_path(out) as tmp:  # the temporary name keeps the suffix: the writers pick the format by it
         with writer.saving(fig, str(tmp), dpi=dpi):
             for i in range(n):
                 update(i)
                 writer.grab_frame()
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def _snow(ax, x0: float, x1: float, R: np.ndarray, tick: float = 0.5) -> None:
@@ -324,15 +320,7 @@ def html_viewer(animation: str | os.PathLike, out: str | os.PathLike, *, title: 
             f"<h3 style=\"margin: 0 0 8px 0\">{html.escape(title)}</h3>\n<div id=\"animation\">{media}</div>\n"
             f"<p id=\"caption\" style=\"max-width: 60em; font-size: 13px\">{html.escape(caption)}</p>\n"
             "</body></html>\n")
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
-    try:
-        tmp.write_text(page, encoding="utf-8")
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return out
+    return write_text_atomic(out, page)
 
 
 def describe(summary: Mapping) -> str:

@@ -37,10 +37,8 @@ All files are written atomically (temporary file, fsync, rename).
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import os
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,6 +47,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from ..data.opensim import PRESETS, hip_offset_for, preset_table, read_table, write_table
+from ..fileio import sha256_file, write_json_atomic
 
 __all__ = ["Trajectory", "state_paths", "control_paths", "ACL_PATHS", "trajectory_columns",
            "load_trajectory", "write_sto", "write_mot", "read_sto", "export_trajectory",
@@ -120,30 +119,12 @@ def trajectory_columns(traj: Trajectory, coordinate_names: Sequence[str],
 
 
 def _sha256(path: str | os.PathLike) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+    return sha256_file(path)
 
 
 def _write_json(path: Path, obj: Any) -> None:
-    """Atomic JSON (temporary file in the same directory, fsync, rename)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(json.dumps(obj, indent=2, sort_keys=True, allow_nan=False) + "\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Atomic JSON (:mod:`skiacl.fileio`); non-finite numbers are refused."""
+    write_json_atomic(path, obj)
 
 
 def _config_of(path: str | os.PathLike) -> dict:

@@ -30,6 +30,8 @@ from typing import Mapping
 import numpy as np
 import pandas as pd
 
+from ..fileio import write_text_atomic
+
 __all__ = ["VARIABLES", "LABELS", "GROUPS", "posture_variables", "group_medians", "table1", "table2",
            "exclusions", "exclusion_note", "display_table1", "display_table2", "to_markdown", "to_latex",
            "write_tables"]
@@ -276,13 +278,7 @@ def to_latex(table: pd.DataFrame, floatfmt: str = "{:.4g}", caption: str | None 
 
 
 def _write_text(path: Path, text: str) -> None:
-    tmp = Path(str(path) + ".tmp")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    write_text_atomic(path, text)
 
 
 def write_tables(df: pd.DataFrame, outdir: str | os.PathLike, *, digits: int = 1,

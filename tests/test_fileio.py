@@ -1,0 +1,60 @@
+"""Atomic writes (skiacl.fileio): a target is either its old self or the complete new file."""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+
+import pytest
+
+from skiacl.fileio import atomic_path, sha256_file, write_json_atomic, write_text_atomic
+
+
+def _leftovers(d):
+    return sorted(p.name for p in d.iterdir() if ".tmp" in p.name)
+
+
+def test_text_round_trip_and_permissions(tmp_path):
+    target = tmp_path / "sub" / "out.txt"
+    text = "ä line one\nline two\n"
+    assert write_text_atomic(target, text) == target
+    assert target.read_bytes() == text.encode("utf-8")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~mask
+    assert _leftovers(target.parent) == []
+
+
+def test_json_refuses_nan_and_keeps_the_old_file(tmp_path):
+    target = tmp_path / "s.json"
+    write_json_atomic(target, {"b": 1, "a": [1.5, 2]})
+    assert json.loads(target.read_text()) == {"a": [1.5, 2], "b": 1}
+    assert target.read_text().index('"a"') < target.read_text().index('"b"')  # sorted keys
+    with pytest.raises(ValueError):
+        write_json_atomic(target, {"x": float("nan")})
+    assert json.loads(target.read_text()) == {"a": [1.5, 2], "b": 1}
+    write_json_atomic(target, {"x": float("nan"), "t": (1, 2)}, nan_as_null=True)
+    assert json.loads(target.read_text()) == {"x": None, "t": [1, 2]}
+    assert _leftovers(tmp_path) == []
+
+
+def test_error_inside_the_block_leaves_target_and_no_temporary(tmp_path):
+    target = tmp_path / "movie.gif"
+    target.write_bytes(b"old")
+    with pytest.raises(RuntimeError):
+        with atomic_path(target) as tmp:
+            assert tmp.parent == tmp_path and tmp.suffix == ".gif" and tmp != target
+            tmp.write_bytes(b"half")
+            raise RuntimeError("writer died")
+    assert target.read_bytes() == b"old"
+    assert _leftovers(tmp_path) == []
+    with atomic_path(target) as tmp:
+        tmp.write_bytes(b"new")
+    assert target.read_bytes() == b"new"
+
+
+def test_sha256_file_matches_hashlib(tmp_path):
+    data = os.urandom(3 * (1 << 20) + 17)  # more than one read block
+    p = tmp_path / "blob"
+    p.write_bytes(data)
+    assert sha256_file(p) == hashlib.sha256(data).hexdigest()
