@@ -25,6 +25,8 @@ CASES = [
      "ocp.ipopt_per.mu_strategy = 'fastest': IPOPT refused the value 'fastest'; expected one of monotone, adaptive"),
     ("ocp: {ipopt_warm: {print_level: 13}}\n", "ocp.ipopt_warm.print_level = 13: IPOPT refused the value 13; expected 0 <= (5) <= 12"),
     ("ocp: {extra_starts: [{mu_strategy: adaptive}, {tol: -1}]}\n", "ocp.extra_starts.1.tol = -1: IPOPT refused the value -1"),
+    ("ocp: {extra_starts: [reference, bogus]}\n",
+     "ocp.extra_starts.1 = 'bogus': expected a mapping of IPOPT options or one of 'reference', 'adaptive'"),
     ("sweep: {v1: {ocp: {ipopt: {nonexistent_thing: yes}}}}\n", "sweep.v1.ocp.ipopt.nonexistent_thing = True: IPOPT has no such option"),
 ]
 

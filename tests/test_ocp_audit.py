@@ -140,3 +140,32 @@ def test_audit_of_one_landing_solves_each_start(tmp_path):
         assert e["j2"] == pytest.approx(alone.objective, rel=1e-9)
         assert e["peak_acl_r"] == pytest.approx(alone.analysis.peak_acl[0], rel=1e-7)
         assert e["iterations"] == alone.iterations
+
+
+def test_named_extra_starts_are_the_audit_starts_and_keep_the_lowest_j2():
+    """ocp.extra_starts: [reference, adaptive] solves the landing from the study's path and from
+    the audit's two starts and keeps the lowest J2: each start's J2 in the attempts is the audit's
+    number for that start, and the kept record is the minimum (CI-sized mesh)."""
+    import re
+    from test_ocp_continuation import COARSE, QUIET, RECORDING
+    from skiacl.data import load_recording
+    from skiacl.model import SkierModel
+    from skiacl.ocp import PerturbedProblem, TrackingData, solve_study_reference
+    from skiacl.ocp.problems import _replace, extra_start_plan
+    model = SkierModel.from_config(None)
+    s = OcpSettings.from_dict(COARSE)
+    ref = solve_study_reference(model, TrackingData.from_recording(load_recording(RECORDING)), s, log=QUIET)
+    eps = [4.0, -3.0, 2.0, 3.0, -2.0, 2.5, 1.0]
+    multi = PerturbedProblem(model, ref, _replace(s, extra_starts=["reference", "adaptive"]), log=QUIET,
+                             base=ref.base)
+    rec = multi.solve(eps, index=0).record
+    j2 = {a.split(":")[0]: float(m.group(1)) for a in rec.attempts
+          for m in [re.search(r"J2=([0-9.eE+-]+)", a)] if m}
+    assert set(j2) == {"warm_start", "start_1", "start_2"} and rec.attempts[-1].startswith("best:")
+    audit = {e["start"]: e for e in parse_audit(";".join(
+        Auditor(model, ref, s, ["reference", "adaptive"], base=ref.base, log=QUIET).solve(eps, index=0)))}
+    assert j2["start_1"] == pytest.approx(audit["reference"]["j2"], rel=1e-5)
+    assert j2["start_2"] == pytest.approx(audit["adaptive"]["j2"], rel=1e-5)
+    assert rec.objective == pytest.approx(min(j2.values()), rel=1e-5)
+    with pytest.raises(ValueError, match=r"ocp\.extra_starts\.0 = 'bogus'"):
+        extra_start_plan(_replace(s, extra_starts=["bogus"]), True)

@@ -204,12 +204,19 @@ properties:
       extra_starts:
         type: array
         default: []
-        items: {type: object}
+        items:
+          oneOf:
+            - {type: object}
+            - {enum: [reference, adaptive]}
+          x-expected: "a mapping of IPOPT options or one of 'reference', 'adaptive'"
         description: >-
-          multi-start for OP_per: each entry is a set of IPOPT options (merged over OP_per's);
-          every landing is solved again from the same warm start with each, and the successful
-          solve with the lowest J2 is kept (OP_per has several local optima). [] = one start.
-          Costs one more solve per entry, e.g. [{mu_strategy: adaptive}]
+          multi-start for OP_per ("lowest J2 over the study's path and K starts"): each entry is
+          a set of IPOPT options (merged over OP_per's, solved from the study's own warm start),
+          "adaptive" (the same with mu_strategy adaptive) or "reference" (a cold start from
+          OP_ref's trajectory, the audit's reference start); every landing is solved again from
+          each, and the successful solve with the lowest J2 is kept (OP_per has several local
+          optima). [] = one start. Each entry costs one more solve: measured on the paper config
+          (bench/results/audit.json) [reference, adaptive] costs 3.7x the CPU of one start
       continuation:
         description: >-
           predictor-corrector continuation of OP_per(eps) from OP_per(0) along s*eps, s: 0 -> 1

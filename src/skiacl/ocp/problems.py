@@ -507,6 +507,30 @@ def _replace(s: OcpSettings, **changes) -> OcpSettings:
     return out
 
 
+#: Named entries of ``ocp.extra_starts`` (the audit's independent starts, :mod:`skiacl.ocp.audit`).
+NAMED_STARTS = ("reference", "adaptive")
+
+
+def extra_start_plan(s: OcpSettings, warm: bool) -> list[tuple[dict, bool, str]]:
+    """The extra starts of ``s.extra_starts`` as (IPOPT options, cold, description): an entry
+    that is a dict of IPOPT options is solved from the study's own start with those options
+    merged over OP_per's; ``"adaptive"`` is ``{mu_strategy: adaptive}`` so; ``"reference"`` is a
+    cold start (primal only, OP_per's options without the warm-start ones) from OP_ref's
+    trajectory with the study's guess (``per_guess``), the audit's ``reference`` start."""
+    out = []
+    for j, entry in enumerate(s.extra_starts or []):
+        if entry == "reference":
+            out.append((s.ipopt_options(True, warm=False), True, "reference (OP_ref's trajectory, primal only)"))
+        elif entry == "adaptive":
+            out.append((s.ipopt_options(True, warm=warm) | {"mu_strategy": "adaptive"}, False, "adaptive barrier"))
+        elif isinstance(entry, dict):
+            out.append((s.ipopt_options(True, warm=warm) | dict(entry), False, f"IPOPT options {dict(entry)}"))
+        else:
+            raise ValueError(f"ocp.extra_starts.{j} = {entry!r}: expected IPOPT options (a mapping) or one of "
+                             f"{list(NAMED_STARTS)}")
+    return out
+
+
 class PerturbedProblem:
     """OP_per built once for a reference; :meth:`solve` handles one perturbation.
 
@@ -548,13 +572,13 @@ class PerturbedProblem:
                                       ipopt_options=self.s.ipopt_options(True, warm=warm),
                                       derivatives=self.s.derivatives, codegen=self.s.codegen, log=log)
         log(f"OP_per: built in {self.tr.build_seconds:.1f} s ({self.tr.n_var} variables, {self.tr.n_con} constraints)")
-        # multi-start: the same NLP with other IPOPT options, solved from the same warm start
+        # multi-start: the same NLP solved again from other starts (:func:`extra_start_plan`)
         self.extra = []
-        for j, over in enumerate(self.s.extra_starts or []):
-            opts = self.s.ipopt_options(True, warm=warm) | dict(over)
-            self.extra.append(build_transcription(model, self.mesh, per_objective(model, self.s), ipopt_options=opts,
-                                                  derivatives=self.s.derivatives, codegen=self.s.codegen, log=log))
-            log(f"OP_per: extra start {j + 1} with {dict(over)}")
+        for j, (opts, cold, what) in enumerate(extra_start_plan(self.s, warm)):
+            tr = build_transcription(model, self.mesh, per_objective(model, self.s), ipopt_options=opts,
+                                     derivatives=self.s.derivatives, codegen=self.s.codegen, log=log)
+            self.extra.append((tr, cold))
+            log(f"OP_per: extra start {j + 1}: {what}")
         self.posture_idx = np.array([coordinate_of(model, n) for n in POSTURE])
         # continuation from OP_per(0) (skiacl.ocp.continuation): the corrector's solver and S
         self.ctr, self.sensitivity = None, None
@@ -639,12 +663,15 @@ class PerturbedProblem:
         return self._lmt
 
     def _attempt(self, eps_rad: np.ndarray, X0: np.ndarray, U0: np.ndarray, attempts: list,
-                 label: str, lam: tuple | None = None, tr: Transcription | None = None) -> tuple[SolveRecord, tuple | None]:
+                 label: str, lam: tuple | None = None, tr: Transcription | None = None,
+                 cold: bool = False) -> tuple[SolveRecord, tuple | None]:
+        """One IPOPT solve of OP_per(eps) from (X0, U0), warm-started with ``lam`` or OP_per(0)'s
+        multipliers (primal only when ``cold``); its status is appended to ``attempts``."""
         tr = tr or self.tr
         xl, xh = self.state_bounds(eps_rad)
         lbx, ubx = tr.bounds(xl, xh)
         z0 = np.clip(tr.pack(X0, U0), lbx, ubx)
-        if lam is None and self.base is not None:
+        if lam is None and self.base is not None and not cold:
             lam = (self.base.lam_x, self.base.lam_g)
         sol = tr.solve(z0, lbx, ubx, lam_x0=None if lam is None else lam[0],
                        lam_g0=None if lam is None else lam[1])
@@ -653,15 +680,16 @@ class PerturbedProblem:
                 (sol["lam_x"], sol["lam_g"]))
 
     def _best_of_starts(self, eps: np.ndarray, rec: SolveRecord, attempts: list) -> SolveRecord:
-        """With ``extra_starts``: solve again with each start's IPOPT options from the same warm
-        start and keep the successful solve with the lowest objective (J2); ties keep the first.
-        Every start's status and objective is listed in ``attempts``; the winner is named last."""
+        """With ``extra_starts``: solve again from each extra start (:func:`extra_start_plan`) and
+        keep the successful solve with the lowest objective (J2); ties keep the first. Every
+        start's status and objective is listed in ``attempts``; the winner is named last."""
         if not self.extra:
             return rec
         best, name = rec, "warm_start"
         attempts[-1] += f":J2={rec.objective:.6g}" if rec.ok else ""
-        for j, tr in enumerate(self.extra, start=1):
-            r, _ = self._attempt(eps, *self.guess(eps), attempts, f"start_{j}", tr=tr)
+        for j, (tr, cold) in enumerate(self.extra, start=1):
+            X0, U0 = self.guess(eps, self.X_ref, self.U_ref) if cold else self.guess(eps)
+            r, _ = self._attempt(eps, X0, U0, attempts, f"start_{j}", tr=tr, cold=cold)
             if r.ok:
                 attempts[-1] += f":J2={r.objective:.6g}"
             if r.ok and (not best.ok or r.objective < best.objective):
