@@ -222,7 +222,7 @@ properties:
           predictor-corrector continuation of OP_per(eps) from OP_per(0) along s*eps, s: 0 -> 1
           (skiacl.ocp.continuation): each step predicted with the solution's tangent dz*/deps
           (computed once with the reference, primal and dual, clipped to the bounds) and
-          corrected by IPOPT warm-started on a small barrier; a failed corrector halves the step;
+          corrected by IPOPT warm-started from it; a failed corrector halves the step;
           when s cannot reach 1 the landing falls back to the warm start and homotopy (recorded in
           its attempts). Defines the landing's solution as the local optimum on the branch
           connected to OP_per(0)
@@ -237,17 +237,19 @@ properties:
             type: number
             exclusiveMinimum: 0
             maximum: 1
-            default: 0.125
+            default: 0.25
             description: "smallest step in s; a failed corrector below it gives up the branch"
-          max_steps: {type: integer, minimum: 1, default: 6,
+          max_steps: {type: integer, minimum: 1, default: 3,
                       description: "most corrector solves per landing (failed ones included)"}
           grow: {type: boolean, default: true, description: "double the step again after an accepted step"}
           ipopt:
             type: object
             default: {}
             description: >-
-              IPOPT options of the corrector, merged over OP_per's warm-start options and the
-              built-in {mu_init: 1e-6, max_iter: 300}
+              IPOPT options of the corrector, merged over OP_per's warm-start options (a small
+              barrier, {mu_init: 1e-6, max_iter: 300} with steps down to 1/8, reached s = 1 on 1
+              of 6 paper-config landings at 3.2x today's CPU; the warm-start options on 6 of 6 at
+              2.1x: docs/performance.md)
       derivatives:
         enum: [compiled, sx]
         default: compiled

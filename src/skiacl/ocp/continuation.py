@@ -19,8 +19,8 @@ angles: ``S = dz*/deps`` (scaled decision variables per radian).
 
 Continuation (:func:`solve_continuation`) follows the path s*eps, s from 0 to 1, from OP_per(0):
 each step is predicted with the tangent at the current solution (primal and dual, clipped to the
-bounds) and corrected by IPOPT warm-started on a small barrier; a failed corrector halves the
-step; the number of corrector solves is bounded. The study's solution of a landing is the local
+bounds) and corrected by IPOPT warm-started from it (OP_per's warm-start options); a failed
+corrector halves the step; the number of corrector solves is bounded. The study's solution of a landing is the local
 optimum on the branch continuously connected to OP_per(0) (README, docs/glossary.md).
 """
 from __future__ import annotations
