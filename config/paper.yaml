@@ -2,12 +2,12 @@
 # 1999, threshold 2000 N. Use with
 #   snakemake --configfile config/paper.yaml --cores N   (or a cluster profile)
 # Merged over config/config.yaml. At about 15 min per OP_per solve (the paper's figure) this was
-# ~250 CPU hours; here a median 54 s and a 90th percentile 73 s of CPU per solve, at most 195 s
-# over 50 landings (bench/results/solve_paper.json, version 0.3.0), ~15 CPU hours:
+# ~250 CPU hours; here a median 56 s and a 90th percentile 97 s of CPU per solve, at most 324 s
+# over 50 landings (bench/results/solve_paper.json, version 0.4.0; mean 67 s), ~19 CPU hours:
 # 100 shards of 10 landings, one core each (the shard size changes no result).
 # The paper's horizon and a finer mesh than the default study (the paper does not give its
-# mesh). Measured on this machine: OP_ref ~1240 IPOPT iterations (about 4 min), OP_per(0) about
-# 1 min, peak memory of a solving process 231 MiB.
+# mesh). Measured on this machine (version 0.4.0): OP_ref 704 IPOPT iterations (99 s), OP_per(0)
+# 83 s, peak memory of a solving process 235 MiB.
 ocp:
   mesh_step: 0.01
   mesh_fine_step: null

@@ -125,8 +125,9 @@ def test_continuation_reaches_the_direct_solution(model, reference, problem):
         a = direct.solve(eps_deg).record
         b = problem.solve(eps_deg).record
         assert a.status == b.status == "converged", (a.attempts, b.attempts)
-        assert b.attempts[0].startswith("cont_1:s=1:Solve_Succeeded") and "fallback" not in b.attempts
-        assert b.iterations == int(b.attempts[-1].split("it=")[1])
+        steps = [x for x in b.attempts if x.startswith("cont_")]
+        assert steps[-1].startswith(f"cont_{len(steps)}:s=1:Solve_Succeeded") and "fallback" not in b.attempts
+        assert b.iterations == sum(int(x.split("it=")[1]) for x in steps)  # every corrector's iterations
         # the same optimum to IPOPT's tolerance on a problem that is flat in a few directions
         # (measured: J2 2e-4 apart, angles 0.22 deg, peak ACL 0.4 %)
         assert b.objective == pytest.approx(a.objective, rel=1e-3)
@@ -150,7 +151,7 @@ def test_continuation_is_deterministic_whatever_came_before(model, reference, pr
 def test_a_failed_branch_falls_back_and_says_so(model, reference):
     """A corrector that cannot converge (max_iter 1) halves its step down to min_step, then the
     landing is solved the old way; every step and the fallback are in its attempts."""
-    s = _continuation(reference.settings, ipopt={"max_iter": 1}, min_step=0.25, max_steps=5)
+    s = _continuation(reference.settings, ipopt={"max_iter": 1}, initial_step=1.0, min_step=0.25, max_steps=5)
     rec = PerturbedProblem(model, reference, s, log=QUIET).solve([1.0, -1.0, 0.5, 0.5, -0.5, 1.0, 0.2]).record
     steps = [a for a in rec.attempts if a.startswith("cont_")]
     assert [a.split(":")[1] for a in steps] == ["s=1", "s=0.5", "s=0.25"]

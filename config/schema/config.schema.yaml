@@ -231,7 +231,7 @@ properties:
         default: {}
         properties:
           enabled: {type: boolean, default: false, description: "follow the branch from OP_per(0)"}
-          initial_step: {type: number, exclusiveMinimum: 0, maximum: 1, default: 1.0,
+          initial_step: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5,
                          description: "first step in s (1: one predicted step to eps)"}
           min_step:
             type: number
@@ -239,17 +239,17 @@ properties:
             maximum: 1
             default: 0.25
             description: "smallest step in s; a failed corrector below it gives up the branch"
-          max_steps: {type: integer, minimum: 1, default: 3,
+          max_steps: {type: integer, minimum: 1, default: 4,
                       description: "most corrector solves per landing (failed ones included)"}
-          grow: {type: boolean, default: true, description: "double the step again after an accepted step"}
+          grow: {type: boolean, default: false, description: "double the step again after an accepted step"}
           ipopt:
             type: object
             default: {}
             description: >-
               IPOPT options of the corrector, merged over OP_per's warm-start options (a small
               barrier, {mu_init: 1e-6, max_iter: 300} with steps down to 1/8, reached s = 1 on 1
-              of 6 paper-config landings at 3.2x today's CPU; the warm-start options on 6 of 6 at
-              2.1x: docs/performance.md)
+              of 6 paper-config landings at 3.2x today's CPU; the warm-start options with two steps
+              of 1/2 on 6 of 6 at 1.95x: docs/performance.md)
       derivatives:
         enum: [compiled, sx]
         default: compiled

@@ -39,11 +39,12 @@ def _default_continuation() -> dict:
     # OP_per(eps) followed from OP_per(0) along s*eps (skiacl.ocp.continuation): enabled, the first
     # step (1: one predicted step), halving on failure down to min_step, at most max_steps corrector
     # solves, the step doubled again after a success (grow), and the corrector's IPOPT options
-    # merged over OP_per's warm-start options. Measured on the paper config (docs/performance.md):
-    # a small corrector barrier (mu_init 1e-6, at most 300 iterations, steps down to 1/8) reached
-    # s = 1 on 1 of 6 landings at 3.2x today's CPU; the warm-start options themselves, steps 1
-    # then 1/2, on 6 of 6 at 2.1x. Hence these defaults.
-    return {"enabled": False, "initial_step": 1.0, "min_step": 0.25, "max_steps": 3, "grow": True,
+    # merged over OP_per's warm-start options. Measured on the paper config (docs/performance.md,
+    # landings 0-5): a small corrector barrier (mu_init 1e-6, at most 300 iterations, steps halved
+    # down to 1/8) reached s = 1 on 1 of 6 at 3.2x today's CPU; the warm-start options with one
+    # full step first on 6 of 6 at 2.1x; with two steps of 1/2 on 6 of 6 at 1.95x, with a lower J2
+    # than today's path on 4 of the 6. Hence these defaults: two half steps, halved once at most.
+    return {"enabled": False, "initial_step": 0.5, "min_step": 0.25, "max_steps": 4, "grow": False,
             "ipopt": {}}
 
 
