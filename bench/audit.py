@@ -46,12 +46,20 @@ def _solve_timed(problem, eps_deg, index: int, label: str):
     return rec, time.process_time() - c0
 
 
-def _entry(start: str, rec, cpu: float, threshold: float) -> dict:
-    ok = rec.status in ("converged", "acceptable")
-    peak = [float(v) for v in rec.analysis.peak_acl] if ok else [float("nan")] * 2
-    return {"start": start, "status": rec.status, "return_status": rec.return_status, "j2": float(rec.objective),
-            "peak_acl_r": peak[0], "peak_acl_l": peak[1], "iterations": int(rec.iterations),
+def _classified(start: str, status: str, return_status: str, j2: float, peaks, iterations: int, cpu: float,
+                threshold: float) -> dict:
+    """One start's result as an audit record entry, with its class at ``threshold`` N (None when
+    the solve failed)."""
+    ok = status in ("converged", "acceptable")
+    peak = [float(v) for v in peaks] if ok else [float("nan")] * 2
+    return {"start": start, "status": status, "return_status": return_status, "j2": float(j2),
+            "peak_acl_r": peak[0], "peak_acl_l": peak[1], "iterations": int(iterations),
             "cpu_seconds": float(cpu), "injury_prone": bool(max(peak) > threshold) if ok else None}
+
+
+def _entry(start: str, rec, cpu: float, threshold: float) -> dict:
+    return _classified(start, rec.status, rec.return_status, rec.objective, rec.analysis.peak_acl, rec.iterations,
+                       cpu, threshold)
 
 
 def _branch_rows(path: str, seed: int, mesh: str) -> dict:
@@ -66,12 +74,9 @@ def _branch_rows(path: str, seed: int, mesh: str) -> dict:
 
 
 def _branch_entry(row: dict, threshold: float) -> dict:
-    ok = row["status"] in ("converged", "acceptable")
-    peak = [float(v) for v in row["peak_acl"]] if ok else [float("nan")] * 2
-    return {"start": "branch", "status": row["status"], "return_status": row["return_status"],
-            "j2": float(row["objective"]), "peak_acl_r": peak[0], "peak_acl_l": peak[1],
-            "iterations": int(row["iterations"]), "cpu_seconds": float(row["cpu_seconds"]),
-            "injury_prone": bool(max(peak) > threshold) if ok else None, "from": "bench/solve.py"}
+    """A study-path row of bench/solve.py as the audit's branch entry."""
+    return _classified("branch", row["status"], row["return_status"], row["objective"], row["peak_acl"],
+                       row["iterations"], row["cpu_seconds"], threshold) | {"from": "bench/solve.py"}
 
 
 def run(config: str | None, reference: str, n: int, seed: int, first: int = 0,

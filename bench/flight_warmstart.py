@@ -47,10 +47,10 @@ def midpoint_step(model):
     return ca.rootfinder("step", "newton", g, {"abstol": 1e-9, "max_iter": 30, "error_on_fail": False})
 
 
-def flight_start(prob, step, eps_rad: np.ndarray, threshold: float) -> tuple[np.ndarray, np.ndarray, int]:
-    """The kinematic guess with its flight part (t1 to the first contact) replaced by a forward
-    simulation; returns X, U and the number of simulated intervals."""
-    X, U = prob.guess(eps_rad)
+def flight_start(prob, step, eps_rad: np.ndarray, X: np.ndarray, U: np.ndarray,
+                 threshold: float) -> tuple[np.ndarray, np.ndarray, int]:
+    """The kinematic guess (X, U) with its flight part (t1 to the first contact) replaced by a
+    forward simulation; returns X, U and the number of simulated intervals."""
     tr = prob.tr
     lbx, ubx = tr.bounds(*prob.state_bounds(eps_rad))
     z = np.clip(tr.pack(X, U), lbx, ubx)
@@ -94,7 +94,7 @@ def run(config, reference, n: int, seed: int, first: int = 0) -> dict:
         e = np.radians(eps[i])
         row = {"index": i}
         Xk, Uk = prob.guess(e)
-        Xf, Uf, k_sim = flight_start(prob, step, e, float(s.touchdown_threshold))
+        Xf, Uf, k_sim = flight_start(prob, step, e, Xk, Uk, float(s.touchdown_threshold))
         row["simulated_intervals"] = k_sim
         row["start_violation"] = {"kinematic": flight_violation(prob, Xk, Uk, k_sim),
                                   "flight_sim": flight_violation(prob, Xf, Uf, k_sim)}

@@ -218,17 +218,9 @@ def check_recordings(variants: Mapping[str, Mapping]) -> None:
             raise RecordingError(f"{label}: recording.path = {str(path)!r}: {exc}") from None
 
 
-def _sha256(path: str | os.PathLike) -> str:
-    return sha256_file(path)
-
-
 def _write_json(path: str | os.PathLike, obj: Any) -> None:
     """Atomic, human-readable JSON (sorted keys, NaN written as null; :mod:`skiacl.fileio`)."""
     write_json_atomic(path, obj, nan_as_null=True)
-
-
-def _write_text(path: str | os.PathLike, text: str) -> None:
-    write_text_atomic(path, text)
 
 
 def _read_json(path: str | os.PathLike) -> dict:
@@ -283,9 +275,9 @@ def run_recording(out_json: str | os.PathLike, cfg: Mapping, log: Log = _stamp) 
     meta = rec.meta
     side = path.with_suffix(".json")
     synthetic = bool(meta.get("synthetic", False))
-    summary = {"path": str(path), "sha256": _sha256(path),
+    summary = {"path": str(path), "sha256": sha256_file(path),
                "sidecar": str(side) if side.exists() else None,
-               "sidecar_sha256": _sha256(side) if side.exists() else None,
+               "sidecar_sha256": sha256_file(side) if side.exists() else None,
                "sampling_rate_hz": float(rec.sampling_rate), "duration_s": float(rec.duration),
                "start_s": float(rec.time[0]), "end_s": float(rec.time[-1]), "n_samples": int(rec.time.size),
                "touchdown_s": rec.touchdown_time, "touchdown_source": rec.touchdown_source,
@@ -454,7 +446,7 @@ def run_shard(out_h5: str | os.PathLike, reference_h5: str | os.PathLike, pertur
             f"L {rec.analysis.peak_acl[1]:.0f} N; attempts {';'.join(rec.attempts)}")
         results.append(res)
     extra = {"kind_of_run": "OP_per shard", "root_seed": int(study["seed"]), "index_start": start,
-             "index_stop": stop, "model_hash": cfg["model_hash"], "reference_sha256": _sha256(reference_h5),
+             "index_stop": stop, "model_hash": cfg["model_hash"], "reference_sha256": sha256_file(reference_h5),
              **software_versions(), **dict(extra_provenance or {})}
     prov = provenance(cfg, extra=extra, timestamp=False)
     write_shard(out_h5, results, prov, index_range=(start, stop))
@@ -679,7 +671,7 @@ def _save(fig, out_pdf: str | os.PathLike, caption_txt: str | os.PathLike, text:
     from .study.figures import save_figure
     base = Path(out_pdf).with_suffix("")
     pdf, png = save_figure(fig, base, dpi=int(dpi))
-    _write_text(caption_txt, text + "\n")
+    write_text_atomic(caption_txt, text + "\n")
     log(f"wrote {pdf}, {png} and the caption {caption_txt}")
 
 
@@ -882,7 +874,7 @@ def run_animation(out, source: str, recording_json, caption_txt, cfg: Mapping, *
             summary = A.placeholder_animation(out, f"No {group.replace('_', '-')} landing: nothing to animate",
                                               caption_note=note, dpi=int(dpi))
             text = caption("animation_placeholder", synthetic, group_name=numbers["group_name"])
-            _write_text(caption_txt, text + "\n")
+            write_text_atomic(caption_txt, text + "\n")
             if html is not None:
                 A.html_viewer(out, html, title=f"{group.replace('_', '-')} medoid: no landing", caption=text)
             log(A.describe(summary))
@@ -903,7 +895,7 @@ def run_animation(out, source: str, recording_json, caption_txt, cfg: Mapping, *
             numbers.pop(k, None)
     numbers.update(frames=summary["frames"], fps=float(fps), slow_motion=summary["slow_motion"])
     text = caption("animation", synthetic, **numbers)
-    _write_text(caption_txt, text + "\n")
+    write_text_atomic(caption_txt, text + "\n")
     if html is not None:
         A.html_viewer(out, html, title=("SYNTHETIC: " if synthetic else "") + motion.label, caption=text)
     log(A.describe(summary))
@@ -941,8 +933,8 @@ def run_sweep(summary_jsons: Sequence[str | os.PathLike], variants: Sequence[str
             "fraction", "ci_low", "ci_high", "threshold", "confidence", "reference_status"]
     tab = tab[[c for c in keep if c in tab]]
     synthetic, note = _figure_context(recording_json)
-    _write_text(out_csv, tab.to_csv(index=False, float_format="%.10g"))
-    _write_text(out_md, to_markdown(tab))
+    write_text_atomic(out_csv, tab.to_csv(index=False, float_format="%.10g"))
+    write_text_atomic(out_md, to_markdown(tab))
     fig = fig_sweep(tab, caption_note=note)
     first = next(iter(sums.values()))
     text = caption("sweep", synthetic, threshold=float(first["threshold"]), confidence=float(first["confidence"]))

@@ -320,7 +320,7 @@ def write_example(path: str | os.PathLike, preset: str, recording: str | os.Path
     if rec.meta.get("touchdown_time_s") is not None:
         side["touchdown_time_s"] = rec.meta["touchdown_time_s"]
     import json
-    atomic_text(path.with_suffix(".json"), json.dumps(side, indent=2) + "\n")
+    write_text_atomic(path.with_suffix(".json"), json.dumps(side, indent=2) + "\n")
     return path
 
 
@@ -357,13 +357,8 @@ def write_table(path: str | os.PathLike, columns: Mapping[str, np.ndarray], head
     lines.append("endheader")
     lines.append("\t".join(names))
     lines += ["\t".join(format_number(v) for v in row) for row in data]
-    atomic_text(path, "\n".join(lines) + "\n")
+    write_text_atomic(path, "\n".join(lines) + "\n")
     return path
-
-
-def atomic_text(path: str | os.PathLike, text: str) -> Path:
-    """Write ``text`` to ``path`` atomically (:func:`skiacl.fileio.write_text_atomic`)."""
-    return write_text_atomic(path, text)
 
 
 @dataclass

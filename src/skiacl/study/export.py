@@ -118,15 +118,6 @@ def trajectory_columns(traj: Trajectory, coordinate_names: Sequence[str],
     return cols
 
 
-def _sha256(path: str | os.PathLike) -> str:
-    return sha256_file(path)
-
-
-def _write_json(path: Path, obj: Any) -> None:
-    """Atomic JSON (:mod:`skiacl.fileio`); non-finite numbers are refused."""
-    write_json_atomic(path, obj)
-
-
 def _config_of(path: str | os.PathLike) -> dict:
     """The ``config`` root attribute (JSON) of a reference or landings file."""
     import h5py
@@ -158,7 +149,7 @@ def load_trajectory(kind: str, *, reference: str | os.PathLike | None = None,
         info = _config_of(landings)
         from .store import read_landings
         row = read_landings(landings).set_index("index").loc[int(index)]
-        meta = {"source": str(landings), "source_sha256": _sha256(landings), "index": int(index),
+        meta = {"source": str(landings), "source_sha256": sha256_file(landings), "index": int(index),
                 "status": str(d["status"]), "eps_deg": [float(v) for v in d["eps"]], **info}
         return Trajectory(f"landing_{int(index):04d}", "landing", d["t"], d["X"], d["U"], d["acl"],
                           float(row["touchdown"]), meta)
@@ -169,7 +160,7 @@ def load_trajectory(kind: str, *, reference: str | os.PathLike | None = None,
     from ..ocp.io import load_reference
     ref = load_reference(reference)
     info = _config_of(reference)
-    meta = {"source": str(reference), "source_sha256": _sha256(reference), **info}
+    meta = {"source": str(reference), "source_sha256": sha256_file(reference), **info}
     if kind == "reference":
         r = ref.record
         return Trajectory("reference", kind, r.t, r.X, r.U, r.analysis.acl, float(ref.touchdown),
@@ -219,7 +210,7 @@ def write_sto(path: str | os.PathLike, traj: Trajectory, model) -> Path:
               "interval_values": "controls and ACL forces: interval k in row k, last row repeats the last interval",
               "DataType": "double", "version": 3, "skiacl_export": traj.kind}
     write_table(path, cols, header)
-    _write_json(path.with_suffix(".json"), _sidecar(traj, model, path.name, {"preset": "moco"}))
+    write_json_atomic(path.with_suffix(".json"), _sidecar(traj, model, path.name, {"preset": "moco"}))
     return path
 
 
@@ -244,7 +235,7 @@ def write_mot(path: str | os.PathLike, traj: Trajectory, model, preset: str) -> 
                 title="Coordinates")
     frame = {"kind": "ground", "slope_deg": slope, "origin_m": [0.0, 0.0],
              "hip_offset_m": list(hip_offset_for(preset, list(cols)))}
-    _write_json(path.with_suffix(".json"), _sidecar(traj, model, path.name, {"preset": preset, "frame": frame}))
+    write_json_atomic(path.with_suffix(".json"), _sidecar(traj, model, path.name, {"preset": preset, "frame": frame}))
     return path
 
 
@@ -295,5 +286,5 @@ def export_medoids(out_dir: str | os.PathLike, landings_h5: str | os.PathLike,
         files = export_trajectory(traj, out, model, mot_preset=mot_preset, name=f"medoid_{group}")
         index["groups"][group] = {"index": int(i), "files": [f.name for f in files]}
         log(f"{group}: medoid landing {i} -> " + ", ".join(f.name for f in files))
-    _write_json(out / "index.json", index)
+    write_json_atomic(out / "index.json", index)
     return index

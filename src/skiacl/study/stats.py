@@ -277,10 +277,6 @@ def to_latex(table: pd.DataFrame, floatfmt: str = "{:.4g}", caption: str | None 
     return "\n".join(out + body + [r"\end{table}"]) + "\n"
 
 
-def _write_text(path: Path, text: str) -> None:
-    write_text_atomic(path, text)
-
-
 def write_tables(df: pd.DataFrame, outdir: str | os.PathLike, *, digits: int = 1,
                  captions: Mapping[str, str] | None = None) -> dict[str, Path]:
     """Compute Tables 1 and 2 of a classified landing table and write, each atomically,
@@ -303,6 +299,6 @@ def write_tables(df: pd.DataFrame, outdir: str | os.PathLike, *, digits: int = 1
                                  note=note)}
         for ext, text in texts.items():
             p = outdir / f"{name}.{ext}"
-            _write_text(p, text)
+            write_text_atomic(p, text)
             paths[f"{name}.{ext}"] = p
     return paths
