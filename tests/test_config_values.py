@@ -1,7 +1,8 @@
 """Config values a JSON Schema lets through and the study must refuse before any job (issue 14
 item 7): NaN/inf numbers, IPOPT options IPOPT does not know or refuses, linear solvers this IPOPT
-does not have. Each is refused naming the file and the key, by the library's loader, by
-solve-reference and by ``snakemake -n`` (so before any job)."""
+does not have, and keys that contradict each other (continuation steps, the fine mesh step, more
+shard jobs than the DAG can plan). Each is refused naming the file and the key, by the library's
+loader, by solve-reference and by ``snakemake -n`` (so before any job)."""
 from __future__ import annotations
 
 import subprocess
@@ -9,9 +10,12 @@ import sys
 
 import pytest
 
-from skiacl.config import REPO_ROOT, ConfigError
+import numpy as np
+
+from skiacl.config import REPO_ROOT, ConfigError, load_yaml
 from skiacl.ocp.ipoptcheck import available_linear_solvers, option_problem
-from skiacl.studyconfig import load_workflow_config, study_value_problems
+from skiacl.studyconfig import (STUDY_SCHEMA_FILE, cross_key_problems, load_study_config, load_workflow_config,
+                                study_value_problems)
 
 CASES = [
     ("study: {threshold: .nan}\n", "study.threshold = nan: expected a finite number"),
@@ -28,6 +32,27 @@ CASES = [
     ("ocp: {extra_starts: [reference, bogus]}\n",
      "ocp.extra_starts.1 = 'bogus': expected a mapping of IPOPT options or one of 'reference', 'adaptive'"),
     ("sweep: {v1: {ocp: {ipopt: {nonexistent_thing: yes}}}}\n", "sweep.v1.ocp.ipopt.nonexistent_thing = True: IPOPT has no such option"),
+    # contradictory keys (cross-key checks), the base config/config.yaml merged under the file
+    ("ocp: {continuation: {initial_step: 0.25, min_step: 0.5}}\n",
+     "ocp.continuation.min_step = 0.5: expected at most ocp.continuation.initial_step = 0.25"),
+    ("ocp: {continuation: {initial_step: 0.2}}\n",
+     "ocp.continuation.initial_step = 0.2: expected at least ocp.continuation.min_step = 0.25 (default)"),
+    ("ocp: {mesh_fine_step: 0.05}\n",
+     "ocp.mesh_fine_step = 0.05: expected less than ocp.mesh_step = 0.02 (config/config.yaml); the graded mesh"),
+    ("ocp: {mesh_fine_step: 0.02}\n", "ocp.mesh_fine_step = 0.02: expected less than ocp.mesh_step = 0.02"),
+    ("study: {n: 1000000, shard_size: 4}\n",
+     "study.n = 1000000 with study.shard_size = 4: 250000 shard jobs; expected at most 10000 "
+     "(raise study.shard_size to at least 100)"),
+    ("study: {n: 1000000000}\n", "study.n = 1000000000: expected a number <= 1000000"),
+    ("sweep: {cont: {ocp: {continuation: {min_step: 0.75}}}}\n",
+     "sweep.cont.ocp.continuation.min_step = 0.75: expected at most ocp.continuation.initial_step = 0.5 (default)"),
+    ("ocp: {continuation: {initial_step: 0.3}}\nsweep: {small: {ocp: {continuation: {initial_step: 0.1}}}}\n",
+     "sweep.small.ocp.continuation.initial_step = 0.1: expected at least ocp.continuation.min_step = 0.25 (default)"),
+    ("sweep: {fine: {ocp: {mesh_fine_step: 0.025}}}\n",
+     "sweep.fine.ocp.mesh_fine_step = 0.025: expected less than ocp.mesh_step = 0.02 (config/config.yaml)"),
+    ("sweep: {big: {study: {n: 100000}}}\n",
+     "sweep.big.study.n = 100000 with study.shard_size = 6 (config/config.yaml): 16667 shard jobs; expected at "
+     "most 10000 (raise study.shard_size to at least 10)"),
 ]
 
 
@@ -39,6 +64,47 @@ def test_refused_by_the_config_loader(tmp_path, text, expected):
         load_workflow_config([f])
     msg = str(info.value)
     assert f"mine.yaml: {expected}" in msg, msg
+
+
+def test_cross_key_checks_name_both_files(tmp_path):
+    """A value in one file and the other in the base: the line names the file of the key set last
+    and the other key's file; load_study_config (one file) refuses the same."""
+    base = tmp_path / "base.yaml"
+    base.write_text("ocp: {mesh_step: 0.01, continuation: {initial_step: 0.25}}\nstudy: {shard_size: 1}\n")
+    mine = tmp_path / "mine.yaml"
+    mine.write_text("ocp: {mesh_fine_step: 0.01, continuation: {min_step: 0.5}}\nstudy: {n: 20000}\n")
+    with pytest.raises(ConfigError) as info:
+        load_workflow_config([mine], base=base)
+    assert info.value.problems == [
+        f"{mine}: ocp.continuation.min_step = 0.5: expected at most ocp.continuation.initial_step = 0.25 ({base})",
+        f"{mine}: ocp.mesh_fine_step = 0.01: expected less than ocp.mesh_step = 0.01 ({base}); the graded mesh "
+        "refines the touchdown window only with a smaller step (any smaller step: it need not divide the mesh step)",
+        f"{mine}: study.n = 20000 with study.shard_size = 1 ({base}): 20000 shard jobs; expected at most 10000 "
+        "(raise study.shard_size to at least 2)"]
+    whole = tmp_path / "whole.yaml"
+    whole.write_text("ocp: {continuation: {initial_step: 0.25, min_step: 0.5}}\n")
+    with pytest.raises(ConfigError, match=r"whole\.yaml: ocp\.continuation\.min_step = 0\.5: expected at most "
+                                          r"ocp\.continuation\.initial_step = 0\.25$"):
+        load_study_config(whole)
+
+
+def test_consistent_cross_keys_pass(tmp_path):
+    """Equal continuation steps, a fine step that does not divide the mesh step (the graded mesh
+    builds it: each part is divided into whole intervals, all finer than the mesh step) and
+    exactly the schema's shard-job limit are accepted."""
+    from skiacl.ocp.collocation import Mesh
+    limit = load_yaml(STUDY_SCHEMA_FILE)["properties"]["study"]["properties"]["shard_size"]["x-max-shard-jobs"]
+    cfg = {"ocp": {"mesh_step": 0.02, "mesh_fine_step": 0.015, "continuation": {"initial_step": 0.25,
+                                                                                 "min_step": 0.25}},
+           "study": {"n": limit, "shard_size": 1},
+           "sweep": {"big": {"study": {"n": 1000000, "shard_size": 1000000 // limit}}}}
+    assert cross_key_problems(cfg, "x") == []
+    mesh = Mesh.graded(0.13, 0.65, 0.02, 0.015, 0.22, 0.35)
+    fine = mesh.steps[(mesh.nodes[:-1] >= 0.22 - 1e-12) & (mesh.nodes[1:] <= 0.35 + 1e-12)]
+    assert fine.size == 9 and np.all(fine < 0.02) and mesh.nodes[-1] == pytest.approx(0.65)
+    f = tmp_path / "ok.yaml"
+    f.write_text("ocp: {mesh_fine_step: 0.015}\n")
+    assert load_workflow_config([f])["ocp"]["mesh_fine_step"] == 0.015
 
 
 def test_valid_ipopt_options_pass():
@@ -75,3 +141,22 @@ def test_snakemake_dry_run_refuses(tmp_path):
     r = snakemake(tree, "-n", "--cores", "1", "--config", "ocp={'ipopt': {'linear_solver': 'ma57'}}")
     out = r.stdout + r.stderr
     assert r.returncode != 0 and "config: ocp.ipopt.linear_solver = 'ma57'" in out, out[-3000:]
+    # contradictory keys, also across files and in a sweep variant; 250000 shard jobs are refused
+    # before the DAG is built (planning them would take hours)
+    (tree / "config" / "cross.yaml").write_text(
+        "ocp: {mesh_fine_step: 0.05, continuation: {initial_step: 0.25, min_step: 0.5}}\n"
+        "study: {n: 1000000, shard_size: 4}\n"
+        "sweep: {cont: {ocp: {continuation: {initial_step: 0.5, min_step: 0.75}}}}\n")
+    r = snakemake(tree, "-n", "--cores", "1", "--configfile", "config/cross.yaml", timeout=120)
+    out = r.stdout + r.stderr
+    assert r.returncode != 0
+    for line in ("config/cross.yaml: ocp.continuation.min_step = 0.5: expected at most "
+                 "ocp.continuation.initial_step = 0.25",
+                 "config/cross.yaml: ocp.mesh_fine_step = 0.05: expected less than ocp.mesh_step = 0.02 "
+                 "(config/config.yaml)",
+                 "config/cross.yaml: study.n = 1000000 with study.shard_size = 4: 250000 shard jobs; expected at "
+                 "most 10000 (raise study.shard_size to at least 100)",
+                 "config/cross.yaml: sweep.cont.ocp.continuation.min_step = 0.75: expected at most "
+                 "sweep.cont.ocp.continuation.initial_step = 0.5"):
+        assert line in out, out[-3000:]
+    assert "Building DAG of jobs" not in out

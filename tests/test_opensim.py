@@ -679,6 +679,58 @@ def test_export_cli(tmp_path, model, solved_files):
     assert r.returncode == 2 and "--index N" in r.stderr
 
 
+def _solve_window_reference(path: Path, solved_files, before: float, after: float, td_solved: float) -> Path:
+    """The fixture's reference cut to the window a solve with reference_before/after_touchdown
+    has (the recording's touchdown 0.25 s - before .. + after, mesh nodes) and carrying the
+    solve's own touchdown ``td_solved`` (interpolated within a mesh interval)."""
+    from skiacl.ocp.collocation import Mesh
+    from skiacl.ocp.io import load_reference, save_reference
+    from skiacl.ocp.problems import Analysis, ReferenceSolution, SolveRecord
+    from skiacl.study.export import _config_of
+    ref = load_reference(solved_files["reference"])
+    r, t = ref.record, solved_files["t"]
+    td = ref.data.touchdown_estimate
+    i0, i1 = (int(np.argmin(np.abs(t - x))) for x in (td - before, td + after))
+    assert t[i0] == pytest.approx(td - before) and t[i1] == pytest.approx(td + after)
+    tw = t[i0:i1 + 1]
+    a = r.analysis
+    an = Analysis(a.acl[:, i0:i1], a.binding_force[:, i0:i1 + 1], td_solved, a.igc_posture, a.peak_acl,
+                  a.peak_time_after_igc)
+    rec = SolveRecord(r.status, r.return_status, r.iterations, r.objective, r.max_violation, r.bound_violation,
+                      r.wall_seconds, r.timing, tw, r.X[:, i0:i1 + 1], r.U[:, i0:i1], an, r.attempts)
+    k1 = int(np.argmin(np.abs(tw - (td_solved - 0.1))))
+    cut = ReferenceSolution(rec, Mesh(float(tw[0]), np.diff(tw)), td_solved, float(tw[k1]), k1, ref.rms_error,
+                            ref.data, ref.settings, ref.build_seconds, None, "not needed by the test")
+    info = _config_of(solved_files["reference"])
+    save_reference(path, cut, {"config": json.dumps(info["config"]), "config_hash": info["config_hash"],
+                               "synthetic_recording": True})
+    return path
+
+
+def test_exported_reference_passes_check_recording_cli(tmp_path, solved_files):
+    """export reference -> check-recording with the default config (0.12 s before, 0.4 s after
+    touchdown): the solve's window ends at the recording's touchdown + 0.4 s, the side-car holds
+    the solve's touchdown 71 us later (interpolated within a 10 ms interval), so the record covers
+    the window only to within a fraction of a sample - which is its resolution, and accepted."""
+    for td_solved in (0.25 + 7.1e-5, 0.25 - 7.1e-5):
+        ref = _solve_window_reference(tmp_path / f"ref_{td_solved:.6f}.h5", solved_files, 0.12, 0.4, td_solved)
+        out = tmp_path / f"out_{td_solved:.6f}"
+        r = cli("export", "reference", "--reference", str(ref), "--out", str(out))
+        assert r.returncode == 0, r.stderr
+        mot = out / "reference_gait2392.mot"
+        assert json.loads(mot.with_suffix(".json").read_text())["touchdown_time_s"] == td_solved
+        r = cli("check-recording", "--recording", str(mot))
+        assert r.returncode == 0, r.stdout + r.stderr
+        assert f"touchdown {td_solved:.6g} s (metadata)" in r.stdout
+    # a record that really ends early (a whole sample short of the window) is still refused
+    short = _solve_window_reference(tmp_path / "short.h5", solved_files, 0.12, 0.39, 0.25)
+    r = cli("export", "reference", "--reference", str(short), "--out", str(tmp_path / "short"))
+    assert r.returncode == 0, r.stderr
+    r = cli("check-recording", "--recording", str(tmp_path / "short" / "reference_gait2392.mot"))
+    assert r.returncode == 2 and "record too short after touchdown" in r.stderr, r.stdout + r.stderr
+    assert "required_after = 0.4 s" in r.stderr
+
+
 def test_export_medoids_rule_function(tmp_path, solved_files):
     from skiacl import pipeline
     from skiacl.study.classify import classify

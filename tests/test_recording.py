@@ -673,6 +673,28 @@ def test_reject_too_short_after_touchdown(tmp_path, landing):
     load_recording(path, required_after=0.15)
 
 
+def test_window_is_checked_to_half_a_sample(tmp_path, landing):
+    """A record whose touchdown (metadata) leaves 0.4 s minus 0.4 of a sample after it covers the
+    window to its resolution and loads; 0.6 of a sample short is refused. OP_ref's mesh then ends
+    on the record's last sample instead of refusing it."""
+    from skiacl.ocp import OcpSettings, TrackingData
+    from skiacl.ocp.problems import reference_mesh
+    frame, meta = landing
+    dt = float(np.median(np.diff(frame["time"])))
+    end = 0.65
+    path = _write(tmp_path, frame[frame["time"] <= end + 1e-9].reset_index(drop=True), meta)
+    td_ok, td_bad = end - 0.4 + 0.4 * dt, end - 0.4 + 0.6 * dt
+    side = path.with_suffix(".json")
+    doc = json.loads(side.read_text())
+    side.write_text(json.dumps({**doc, "touchdown_time_s": td_ok}))
+    rec = load_recording(path, required_after=0.4)
+    mesh = reference_mesh(TrackingData.from_recording(rec),
+                          OcpSettings.from_dict({"mesh_step": 0.02, "reference_after_touchdown": 0.4}))
+    assert mesh.nodes[-1] == pytest.approx(end, abs=1e-12)
+    side.write_text(json.dumps({**doc, "touchdown_time_s": td_bad}))
+    _reject(path, "too short after touchdown", "required_after = 0.4 s", required_after=0.4)
+
+
 def test_reject_skis_never_on_snow(tmp_path, clean):
     frame, meta = clean
     meta = {k: v for k, v in meta.items() if k != "touchdown_time_s"}

@@ -109,9 +109,11 @@ properties:
                   description: "collocation step h (s)"}
       mesh_fine_step:
         description: >-
-          step on the touchdown window (s); null = uniform mesh. Default null: with 2.5 ms on the
-          window OP_ref did not converge within 750 iterations on the synthetic landing (uniform
-          10 ms: 1287 iterations), see the issue notes.
+          step on the touchdown window (s); null = uniform mesh. Must be less than mesh_step
+          (checked with it when the config is parsed: the graded mesh ignores a step at or above
+          mesh_step); it need not divide mesh_step, since each part of the mesh is divided into a
+          whole number of equal intervals. Default null: with 2.5 ms on the window OP_ref did not
+          converge within 750 iterations on the synthetic landing (uniform 10 ms: 1287 iterations).
         type: [number, "null"]
         exclusiveMinimum: 0
         default: null
@@ -238,7 +240,9 @@ properties:
             exclusiveMinimum: 0
             maximum: 1
             default: 0.25
-            description: "smallest step in s; a failed corrector below it gives up the branch"
+            description: >-
+              smallest step in s; a failed corrector below it gives up the branch. At most
+              initial_step (checked with it when the config is parsed)
           max_steps: {type: integer, minimum: 1, default: 4,
                       description: "most corrector solves per landing (failed ones included)"}
           grow: {type: boolean, default: false, description: "double the step again after an accepted step"}
@@ -280,9 +284,15 @@ properties:
     additionalProperties: false
     properties:
       n:
-        description: number of perturbed landings (the paper has 1000)
+        description: >-
+          number of perturbed landings (the paper has 1000). At most 1000000: each landing is one
+          OP_per solve (median 21 s of CPU on the default mesh, 56 s on the paper's: README), so
+          10^6 landings are 1-2 CPU-years, every shard reads the whole perturbation table (n
+          rows), and the 95 % Clopper-Pearson interval of the injury-prone fraction is then
+          narrower than +-0.1 percentage points
         type: integer
         minimum: 1
+        maximum: 1000000
         default: 24
       seed:
         description: >-
@@ -306,10 +316,15 @@ properties:
       shard_size:
         description: >-
           landings per shard job; shard k holds the global indices [k*size, min(n, (k+1)*size)).
-          Does not change any result, only how the work is split.
+          Does not change any result, only how the work is split. The study has ceil(n /
+          shard_size) shard jobs, at most x-max-shard-jobs (checked with n when the config is
+          parsed): Snakemake plans every job of the DAG before any runs, about 3-4 ms and 30 kB per
+          shard job (measured: `snakemake -n` with 10000 shards 30-40 s, 0.4 GB), so 10^5 shards
+          would take minutes and gigabytes just to plan; SLURM's default MaxJobCount is 10000 too.
         type: integer
         minimum: 1
         default: 8
+        x-max-shard-jobs: 10000
       threshold:
         description: injury-prone if the peak ACL force of either knee exceeds this (N)
         type: number

@@ -174,7 +174,9 @@ def _expected(error) -> str:
         return " or ".join(_TYPE_WORDS.get(t, t) for t in types)
     bounds = {"minimum": ">=", "exclusiveMinimum": ">", "maximum": "<=", "exclusiveMaximum": "<"}
     if v in bounds:
-        return f"a number {bounds[v]} {val:g}" if isinstance(val, (int, float)) else f"a number {bounds[v]} {val}"
+        if isinstance(val, int) and not isinstance(val, bool):
+            return f"a number {bounds[v]} {val}"        # 1000000, not 1e+06
+        return f"a number {bounds[v]} {val:g}" if isinstance(val, float) else f"a number {bounds[v]} {val}"
     if v == "minItems":
         return f"at least {val} item{'s' if val != 1 else ''}"
     if v == "maxItems":

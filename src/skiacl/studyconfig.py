@@ -7,8 +7,9 @@ from __future__ import annotations
 
 import copy
 import os
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from .config import REPO_ROOT, ConfigError, display_name, load_yaml, validate_against_schema
 
@@ -70,9 +71,138 @@ def study_value_problems(cfg: Any, source_name: str) -> list[str]:
     return lines
 
 
-def check_study_values(cfg: Any, source_name: str) -> None:
-    """Raise :class:`ConfigError` listing :func:`study_value_problems` (nothing if there are none)."""
-    problems = study_value_problems(cfg, source_name)
+# ----------------------------------------------------------------------------- cross-key checks
+_MISSING = object()
+_WORDS = {"<=": "at most", "<": "less than", ">=": "at least", ">": "more than"}
+_FLIPPED = {"<=": ">=", "<": ">", ">=": "<=", ">": "<"}
+
+
+@dataclass(frozen=True)
+class _Setting:
+    """One merged config value with the key the user writes for it and where it comes from."""
+
+    key: str            # dotted: ocp.mesh_step, or sweep.<v>.ocp.mesh_step when the variant sets it
+    value: Any
+    where: str | None   # the file that sets it (or the config's own name); None: the schema default
+    rank: int           # -1 default, i: the i-th file, len(files): set after the files (--config)
+
+
+def _at(node: Any, path: Sequence) -> Any:
+    """The value at ``path`` of nested mappings, or ``_MISSING``."""
+    for k in path:
+        if not isinstance(node, dict) or k not in node:
+            return _MISSING
+        node = node[k]
+    return node
+
+
+def _setting(path: tuple, merged: dict, raw: Any, files: Sequence[tuple[str, Any]], source_name: str,
+             variant: str | None = None) -> _Setting:
+    """The value at ``path`` of ``merged`` (one variant's config, defaults filled), named by the
+    key that sets it (the variant's own ``sweep.<v>...`` or the base's) and the file it is in."""
+    raw_path = path
+    if variant is not None and _at(raw, ("sweep", variant) + path) is not _MISSING:
+        raw_path = ("sweep", variant) + path
+    value = _at(merged, path)
+    for i in range(len(files) - 1, -1, -1):
+        name, tree = files[i]
+        here = _at(tree, raw_path)
+        if here is not _MISSING:
+            if here == value:
+                return _Setting(_dotted(raw_path), value, name, i)
+            break                                   # overridden after the files (snakemake --config)
+    if _at(raw, raw_path) is _MISSING:
+        return _Setting(_dotted(raw_path), value, None, -1)
+    return _Setting(_dotted(raw_path), value, source_name, len(files))
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _named(s: _Setting, where: str) -> str:
+    """``key = value``, with the file that sets it when that is not ``where``."""
+    note = " (default)" if s.where is None else ("" if s.where == where else f" ({s.where})")
+    return f"{s.key} = {s.value!r}{note}"
+
+
+def _compare(a: _Setting, op: str, b: _Setting, source_name: str, why: str = "") -> str | None:
+    """The problem line when ``a op b`` fails, told from the key set last (its file first)."""
+    if not (_is_number(a.value) and _is_number(b.value)):
+        return None
+    if (a.value <= b.value) if op == "<=" else (a.value < b.value):
+        return None
+    subj, other, rel = (a, b, op) if a.rank >= b.rank else (b, a, _FLIPPED[op])
+    where = subj.where or source_name
+    return (f"{where}: {subj.key} = {subj.value!r}: expected {_WORDS[rel]} {_named(other, where)}"
+            + (f"; {why}" if why else ""))
+
+
+def _shard_jobs(n: _Setting, size: _Setting, limit: int, source_name: str) -> str | None:
+    """The problem line when ceil(n / shard_size) exceeds ``limit`` shard jobs."""
+    if not (_is_number(n.value) and _is_number(size.value)) or size.value < 1:
+        return None
+    jobs = -(-int(n.value) // int(size.value))
+    if jobs <= limit:
+        return None
+    where = (n if n.rank >= size.rank else size).where or source_name
+    return (f"{where}: {_named(n, where)} with {_named(size, where)}: {jobs} shard jobs; expected at "
+            f"most {limit} (raise {size.key} to at least {-(-int(n.value) // limit)})")
+
+
+def _scope_problems(get: Callable[[tuple], _Setting], schema: dict, source_name: str) -> list[tuple[str, tuple[_Setting, ...]]]:
+    """Contradictory keys of one variant's config, each with the settings it involves;
+    ``get(path)`` gives the :class:`_Setting` of a key path."""
+    min_step, initial = get(("ocp", "continuation", "min_step")), get(("ocp", "continuation", "initial_step"))
+    fine, coarse = get(("ocp", "mesh_fine_step")), get(("ocp", "mesh_step"))
+    n, size = get(("study", "n")), get(("study", "shard_size"))
+    limit = schema["properties"]["study"]["properties"]["shard_size"].get("x-max-shard-jobs")
+    found = [
+        (_compare(min_step, "<=", initial, source_name), (min_step, initial)),
+        (_compare(fine, "<", coarse, source_name, "the graded mesh refines the touchdown window only "
+                  "with a smaller step (any smaller step: it need not divide the mesh step)"), (fine, coarse)),
+        (_shard_jobs(n, size, int(limit), source_name) if limit is not None else None, (n, size)),
+    ]
+    return [(line, keys) for line, keys in found if line]
+
+
+def cross_key_problems(cfg: Any, source_name: str, files: Sequence[str | os.PathLike] = (),
+                       schema: str | Path = STUDY_SCHEMA_FILE) -> list[str]:
+    """Values that contradict each other, in the merged config (defaults filled in) and in each
+    sweep variant (its ``ocp``/``study`` merged over the base's): ``ocp.continuation.min_step``
+    above ``initial_step``, ``ocp.mesh_fine_step`` not below ``ocp.mesh_step``, more shard jobs
+    (ceil(n / shard_size)) than the schema's ``x-max-shard-jobs``. Each line names both keys and
+    values and the file that sets them (``files``: the config files merged into ``cfg``, in order)."""
+    from .config import _load_schema
+    from .pipeline import VARIANT_KEYS, deep_merge
+    if not isinstance(cfg, dict):
+        return []
+    sch = _load_schema(str(Path(schema).resolve()))
+    trees = []
+    for f in files:
+        try:
+            trees.append((display_name(f), load_yaml(f) or {}))
+        except ConfigError:
+            continue
+    base = fill_defaults({k: v for k, v in cfg.items() if k != "sweep"}, sch)
+    lines = [line for line, _ in _scope_problems(lambda p: _setting(p, base, cfg, trees, source_name),
+                                                 sch, source_name)]
+    sweep = cfg.get("sweep")
+    for variant, spec in (sweep.items() if isinstance(sweep, dict) else ()):
+        if not isinstance(spec, dict):
+            continue
+        merged = deep_merge(base, {k: spec[k] for k in VARIANT_KEYS if isinstance(spec.get(k), dict)})
+        found = _scope_problems(lambda p: _setting(p, merged, cfg, trees, source_name, variant), sch, source_name)
+        # a contradiction of the base alone is reported once, for the base
+        lines += [line for line, keys in found if any(k.key.startswith("sweep.") for k in keys)]
+    return lines
+
+
+def check_study_values(cfg: Any, source_name: str, files: Sequence[str | os.PathLike] = (),
+                       schema: str | Path = STUDY_SCHEMA_FILE) -> None:
+    """Raise :class:`ConfigError` listing :func:`study_value_problems` and
+    :func:`cross_key_problems` (nothing if there are none); ``files`` name the values' files."""
+    problems = study_value_problems(cfg, source_name) + cross_key_problems(cfg, source_name, files, schema)
     if problems:
         raise ConfigError(problems, source_name)
 
@@ -155,7 +285,7 @@ def load_workflow_config(configfiles: Sequence[str | os.PathLike] = (),
         merged = deep_merge(merged, load_yaml(f) or {})
     name = " + ".join(display_name(f) for f in files)
     validate_against_schema(merged, STUDY_SCHEMA_FILE, f"config ({name})")
-    check_study_values(merged, f"config ({name})")
+    check_study_values(merged, f"config ({name})", files=files)
     cfg = fill_defaults(merged, load_yaml(STUDY_SCHEMA_FILE))
     validate_against_schema(cfg, STUDY_SCHEMA_FILE, f"config ({name})")
     return cfg

@@ -20,8 +20,12 @@ SCHEMA = "../../config/schema/config.schema.yaml"  # relative to this file
 validate_config_files(workflow.configfiles, workflow.source_path(SCHEMA))
 validate_against_schema(config, workflow.source_path(SCHEMA), "config")
 # values a schema cannot refuse: NaN/inf anywhere, IPOPT options IPOPT does not know or refuses,
-# linear solvers this IPOPT lacks (IPOPT is asked; nothing is solved)
-check_study_values(config, "config")
+# linear solvers this IPOPT lacks (IPOPT is asked; nothing is solved), and contradictory keys of
+# the base and of each sweep variant (e.g. more shard jobs than the DAG can plan), naming the file
+# (files in order of precedence: the Snakefile's configfile:, then each --configfile; --config last)
+_CLI_CONFIGFILES = list(workflow.overwrite_configfiles or ())
+check_study_values(config, "config", files=[f for f in workflow.configfiles if f not in _CLI_CONFIGFILES]
+                   + _CLI_CONFIGFILES, schema=workflow.source_path(SCHEMA))
 validate(config, SCHEMA)
 
 # Study variants: "base" plus one per sweep entry (base deep-merged with its overrides). Each
@@ -117,9 +121,15 @@ def model_params(wildcards):
                                "skiacl_version": SKIACL_VERSION})
 
 
+_RANGES = {}
+
+
 def ranges(variant):
-    s = VARIANTS[variant]["study"]
-    return pipeline.shard_ranges(s["n"], s["shard_size"])
+    """The variant's shard index ranges, computed once (every shard job asks for them twice)."""
+    if variant not in _RANGES:
+        s = VARIANTS[variant]["study"]
+        _RANGES[variant] = pipeline.shard_ranges(s["n"], s["shard_size"])
+    return _RANGES[variant]
 
 
 def shard_range(wildcards):

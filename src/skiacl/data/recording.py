@@ -73,7 +73,8 @@ the 1-based data row, its line in the file and its time)
   intervals (a coarser record would have the mesh track interpolation rather than data);
 * too short a record: it must hold ``min_duration_before`` (0.1 s, the perturbation time t1 of
   the Monte Carlo problems) before touchdown and ``required_after`` (0.2 s, for the balanced end
-  posture) after it.
+  posture) after it, to within half a sample (:data:`WINDOW_TOLERANCE_SAMPLES`: touchdown and the
+  record's ends are known to a sample, e.g. a solve's touchdown interpolated between its nodes).
 
 Touchdown in a recording: ``touchdown_time_s`` of the metadata when given (a provider may know it
 from force plates or video), otherwise estimated from the recording itself by the forward
@@ -130,6 +131,9 @@ RADIANS_MAX_RANGE = 3.0
 ROM_MARGIN_DEG = 5.0
 MESH_SAMPLING_RATIO = 2.0
 TOUCHDOWN_AGREEMENT_S = 0.02
+#: Record length before/after touchdown is checked to within this fraction of the median sample
+#: interval: an end within half a sample of the required one is the sample nearest to it.
+WINDOW_TOLERANCE_SAMPLES = 0.5
 BODY_HEIGHT_RANGE_M = (1.0, 2.5)
 BODY_MASS_RANGE_KG = (20.0, 250.0)
 
@@ -614,6 +618,13 @@ def _check_mesh(path: Path, dt: float, mesh_step: float | None, lines) -> None:
               "recording", column="time", row=2, line=lines[1])
 
 
+def window_tolerance(time: np.ndarray) -> float:
+    """How far (s) a record may fall short of a required window before or after touchdown:
+    :data:`WINDOW_TOLERANCE_SAMPLES` of its median sample interval."""
+    time = np.asarray(time, float)
+    return WINDOW_TOLERANCE_SAMPLES * float(np.median(np.diff(time))) if time.size > 1 else 0.0
+
+
 def _touchdown(path: Path, time, hip, cols, meta, params, lines, dt,
                min_before: float, after: float) -> tuple[float, str, float | None]:
     geom = SkiGeometry.from_params(params, float(meta["body_height_m"]))
@@ -640,7 +651,9 @@ def _touchdown(path: Path, time, hip, cols, meta, params, lines, dt,
                   "touchdown_time_s in the metadata", column="hip_y", row=i + 1, line=lines[i],
                   time=time[i])
         t_td, source = estimate, "kinematics"
-    eps = 1e-9 + 1e-6 * dt
+    # Touchdown and the record's ends are known to a sample only (a solve's touchdown lies between
+    # its nodes), so the record must cover the window to within half a sample, not exactly.
+    eps = window_tolerance(time)
     i_td = int(np.argmin(np.abs(time - t_td)))
     how = ("from the metadata" if source == "metadata"
            else "estimated from the kinematics")

@@ -18,6 +18,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
+from ..data.recording import window_tolerance
 from ..model import SkierModel
 from .collocation import (Mesh, Transcription, build_transcription, default_bounds, max_dynamics_violation,
                           midpoint_derivatives)
@@ -259,6 +260,9 @@ def reference_mesh(data: TrackingData, s: OcpSettings) -> Mesh:
     t_start = data.time[0] if s.reference_before_touchdown is None else td - s.reference_before_touchdown
     t_start = max(t_start, data.time[0])
     t_end = td + s.reference_after_touchdown
+    # load_recording accepts a record that ends within half a sample of the window: end on its last sample
+    if t_end > data.time[-1] and t_end - data.time[-1] <= window_tolerance(data.time):
+        t_end = float(data.time[-1])
     if t_end > data.time[-1] + 1e-9:
         raise ValueError(f"recording ends at {data.time[-1]:.3f} s, before the horizon end {t_end:.3f} s "
                          f"(touchdown {td:.3f} s + {s.reference_after_touchdown} s)")
