@@ -47,3 +47,18 @@ def standing_posture(m: SkierModel, hip=60.0, knee=70.0, ankle=20.0) -> np.ndarr
         q[leg.q_hip], q[leg.q_knee], q[leg.q_ankle] = c["hip"], c["knee"], c["ankle"]
     q[2] = -(c["hip"] + c["knee"] + c["ankle"])  # foot (and ski) parallel to the snow
     return q
+
+
+def op_ref_flight_figures(ref) -> dict:
+    """What the flight-phase checks of OP_ref assert on: |touchdown - the recording's estimate|
+    and the mesh interval holding the estimate (s), the hip's flight RMS tracking error (m) per
+    coordinate, the largest ACL force and ski-snow force at t0 (N)."""
+    td_data = ref.data.touchdown_estimate
+    k = int(np.searchsorted(ref.mesh.nodes, td_data)) - 1
+    rec = ref.record
+    sel = rec.t <= td_data + 1e-9
+    rms = {name: float(np.sqrt(np.mean((rec.X[i, sel] - ref.data.at(name, rec.t[sel])) ** 2)))
+           for i, name in ((0, "hip_x"), (1, "hip_y"))}
+    return {"touchdown_error_s": abs(ref.touchdown - td_data), "interval_s": float(ref.mesh.steps[k]),
+            "flight_nodes": int(sel.sum()), "hip_rms_m": rms, "acl_t0_n": float(rec.analysis.acl[:, 0].max()),
+            "binding_force_t0_n": float(rec.analysis.binding_force[:, 0].max())}

@@ -13,6 +13,8 @@ from skiacl.ocp.settings import OcpSettings
 from skiacl.study.audit import audit_records, audit_sample, audit_summary, parse_audit
 from skiacl.study.classify import clopper_pearson
 
+QUIET = lambda _m: None  # noqa: E731
+
 
 def test_sample_size_and_determinism():
     assert len(audit_sample(1, 24, 0.1, 5)) == 5  # ceil(2.4) = 3 < 5
@@ -118,54 +120,55 @@ def test_start_settings():
         start_settings(s, "bogus")
 
 
-def test_audit_of_one_landing_solves_each_start(tmp_path):
-    """A real audit on the CI-sized mesh: each start's entry is the solve of that start's own
-    OP_per (the same numbers when solved separately), the study's own path is not repeated."""
-    from test_ocp_continuation import COARSE, QUIET, RECORDING
-    from skiacl.data import load_recording
-    from skiacl.model import SkierModel
-    from skiacl.ocp import PerturbedProblem, TrackingData, solve_study_reference
-    model = SkierModel.from_config(None)
-    s = OcpSettings.from_dict(COARSE)
-    ref = solve_study_reference(model, TrackingData.from_recording(load_recording(RECORDING)), s, log=QUIET)
-    eps = [1.0, -1.0, 0.5, 0.5, -0.5, 1.0, 0.2]
-    aud = Auditor(model, ref, s, ["kinematic", "reference", "adaptive"], base=ref.base, log=QUIET)
-    assert aud.starts == ["reference", "adaptive"]
-    entries = parse_audit(";".join(aud.solve(eps, index=0)))
-    assert [e["start"] for e in entries] == ["reference", "adaptive"]
-    for e in entries:
-        alone = PerturbedProblem(model, ref, start_settings(s, e["start"]), log=QUIET,
-                                 base=ref.base).solve(eps).record
+EPS_AUDIT = [4.0, -3.0, 2.0, 3.0, -2.0, 2.5, 1.0]  # deg, about a third of the paper's SDs
+
+
+@pytest.fixture(scope="module")
+def audited(coarse_reference):
+    """The audit of one landing on the CI-sized mesh (tests/conftest.py): its parsed entries."""
+    model, ref = coarse_reference
+    aud = Auditor(model, ref, ref.settings, ["kinematic", "reference", "adaptive"], base=ref.base, log=QUIET)
+    assert aud.starts == ["reference", "adaptive"]  # the study's own path is not repeated
+    return parse_audit(";".join(aud.solve(EPS_AUDIT, index=0)))
+
+
+def test_audit_of_one_landing_solves_each_start(coarse_reference, audited):
+    """Each start's entry is the solve of that start's own OP_per: the same numbers when solved
+    separately in the same process (IPOPT is deterministic for one input on one machine, so this
+    holds bitwise on any machine; rel 1e-9 only absorbs the entry's 10-digit formatting)."""
+    from skiacl.ocp import PerturbedProblem
+    model, ref = coarse_reference
+    assert [e["start"] for e in audited] == ["reference", "adaptive"]
+    for e in audited:
+        alone = PerturbedProblem(model, ref, start_settings(ref.settings, e["start"]), log=QUIET,
+                                 base=ref.base).solve(EPS_AUDIT).record
         assert e["status"] == alone.status
-        assert e["j2"] == pytest.approx(alone.objective, rel=1e-9)
-        assert e["peak_acl_r"] == pytest.approx(alone.analysis.peak_acl[0], rel=1e-7)
+        assert e["j2"] == pytest.approx(alone.objective, rel=1e-9, nan_ok=True)
+        assert e["peak_acl_r"] == pytest.approx(alone.analysis.peak_acl[0], rel=1e-7, nan_ok=True)
         assert e["iterations"] == alone.iterations
 
 
-def test_named_extra_starts_are_the_audit_starts_and_keep_the_lowest_j2():
+def test_named_extra_starts_are_the_audit_starts_and_keep_the_lowest_j2(coarse_reference, audited):
     """ocp.extra_starts: [reference, adaptive] solves the landing from the study's path and from
     the audit's two starts and keeps the lowest J2: each start's J2 in the attempts is the audit's
-    number for that start, and the kept record is the minimum (CI-sized mesh)."""
+    number for that start (same process: deterministic), and the kept record is the minimum."""
     import re
-    from test_ocp_continuation import COARSE, QUIET, RECORDING
-    from skiacl.data import load_recording
-    from skiacl.model import SkierModel
-    from skiacl.ocp import PerturbedProblem, TrackingData, solve_study_reference
+    from skiacl.ocp import PerturbedProblem
     from skiacl.ocp.problems import _replace, extra_start_plan
-    model = SkierModel.from_config(None)
-    s = OcpSettings.from_dict(COARSE)
-    ref = solve_study_reference(model, TrackingData.from_recording(load_recording(RECORDING)), s, log=QUIET)
-    eps = [4.0, -3.0, 2.0, 3.0, -2.0, 2.5, 1.0]
+    model, ref = coarse_reference
+    s = ref.settings
     multi = PerturbedProblem(model, ref, _replace(s, extra_starts=["reference", "adaptive"]), log=QUIET,
                              base=ref.base)
-    rec = multi.solve(eps, index=0).record
+    rec = multi.solve(EPS_AUDIT, index=0).record
     j2 = {a.split(":")[0]: float(m.group(1)) for a in rec.attempts
           for m in [re.search(r"J2=([0-9.eE+-]+)", a)] if m}
-    assert set(j2) == {"warm_start", "start_1", "start_2"} and rec.attempts[-1].startswith("best:")
-    audit = {e["start"]: e for e in parse_audit(";".join(
-        Auditor(model, ref, s, ["reference", "adaptive"], base=ref.base, log=QUIET).solve(eps, index=0)))}
-    assert j2["start_1"] == pytest.approx(audit["reference"]["j2"], rel=1e-5)
-    assert j2["start_2"] == pytest.approx(audit["adaptive"]["j2"], rel=1e-5)
-    assert rec.objective == pytest.approx(min(j2.values()), rel=1e-5)
+    assert "warm_start" in j2 and rec.attempts[-1].startswith("best:")
+    audit = {e["start"]: e for e in audited}
+    for name, start in (("start_1", "reference"), ("start_2", "adaptive")):
+        if audit[start]["status"] == "failed":
+            assert name not in j2 or math.isnan(j2[name])
+        else:
+            assert j2[name] == pytest.approx(audit[start]["j2"], rel=1e-5)
+    assert rec.objective == pytest.approx(min(v for v in j2.values() if not math.isnan(v)), rel=1e-5)
     with pytest.raises(ValueError, match=r"ocp\.extra_starts\.0 = 'bogus'"):
         extra_start_plan(_replace(s, extra_starts=["bogus"]), True)

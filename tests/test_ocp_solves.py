@@ -9,48 +9,53 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skiacl.config import REPO_ROOT
-from skiacl.data import load_recording
-from skiacl.model import SkierModel
-from skiacl.ocp import OcpSettings, PerturbedProblem, TrackingData, solve_reference
+from skiacl.ocp import PerturbedProblem
 from skiacl.ocp.problems import _fade, resample_reference
 from skiacl.ocp.collocation import default_bounds, max_dynamics_violation
 from skiacl.ocp.io import load_reference, save_reference
 from skiacl.ocp.settings import POSTURE
 
-RECORDING = REPO_ROOT / "data" / "recordings" / "synthetic_landing.csv"
-COARSE = {"mesh_step": 0.02, "mesh_fine_step": None, "reference_before_touchdown": 0.12,
-          "reference_after_touchdown": 0.06, "ipopt": {"mu_init": 1e-3, "max_iter": 1500}}
 
 # RMS tracking bounds on this coarse mesh. The recording carries 1 cm / 1 deg of Gaussian noise and
 # sigma is 2 cm / 2 deg; an RMS error of 2.5 sigma means the fit follows the movement, not just its
-# mean; 3 sigma for angles because 20 ms steps cannot follow the ~900 deg/s knee flexion just after
-# touchdown, and the model's own dynamics (impact, strength) may disagree with the
-# synthetic kinematics.
-RMS_BOUND = {"hip_x": 0.05, "hip_y": 0.05, "angle_deg": 6.0}
+# mean. Angles: 20 ms steps cannot follow the ~900 deg/s knee flexion just after touchdown and the
+# model's own dynamics (impact, strength) disagree with the synthetic kinematics, so the angle
+# bound is not derived: it is 25 % over the largest RMS measured across five floating-point
+# environments (5.6 deg, hip_l; the local optimum of OP_ref changes between them:
+# bench/results/numerics_spread.json).
+RMS_BOUND = {"hip_x": 0.05, "hip_y": 0.05, "angle_deg": 7.0}
 
 
 @pytest.fixture(scope="module")
-def model():
-    return SkierModel.from_config(None)
+def model(coarse_reference):
+    return coarse_reference[0]
 
 
 @pytest.fixture(scope="module")
-def reference(model):
-    s = OcpSettings.from_dict(COARSE)
-    data = TrackingData.from_recording(load_recording(RECORDING))
-    return solve_reference(model, data, s, log=lambda _m: None)
+def reference(coarse_reference):
+    """OP_ref on the CI-sized mesh, with its OP_per(0) (tests/conftest.py)."""
+    return coarse_reference[1]
 
 
-def test_reference_converges_and_tracks(reference):
+@pytest.mark.numerics
+def test_reference_converges_and_tracks(reference, numerics):
+    """OP_ref converges and follows the recording within RMS_BOUND. Which local optimum OP_ref
+    reaches depends on the floating-point environment (J differs by up to 6 % between BLAS
+    kernels: bench/results/numerics_spread.json); the bounds are a property of every one of them,
+    with the margin that file records."""
     rec = reference.record
     assert rec.status == "converged", rec.return_status
     for name, err in reference.rms_error.items():
         bound = RMS_BOUND.get(name, RMS_BOUND["angle_deg"])
+        numerics.record(f"rms.{name}", err, bound)
         assert err < bound, f"RMS tracking error of {name}: {err:.3g} (bound {bound})"
 
 
+@pytest.mark.numerics
 def test_reference_solution_satisfies_problem_independently(model, reference):
+    """The solution checked outside IPOPT: dynamics residual below IPOPT's constr_viol_tol (1e-6,
+    the solver's own stopping test, so it holds wherever IPOPT reports success), bounds, the fixed
+    hip position at t0, and touchdown where the binding force first exceeds 10 N."""
     rec, mesh, data = reference.record, reference.mesh, reference.data
     assert max_dynamics_violation(model, mesh, rec.X, rec.U) < 1e-6
     lo, hi = default_bounds(model)
@@ -66,6 +71,32 @@ def test_reference_solution_satisfies_problem_independently(model, reference):
     assert np.all(fb[t < reference.touchdown - 1e-9] <= 10.0) and fb[t >= reference.touchdown].max() > 10.0
 
 
+@pytest.mark.numerics
+def test_reference_flight_phase(reference, numerics):
+    """OP_ref's flight phase, as every study's coherence check asserts it (the tiny study's
+    reference in tests/test_reference_coherence.py): touchdown within one mesh interval of the
+    recording's, the hip's flight RMS within 1.5 sigma, still in the air at t0 and no muscle
+    transient loading the ACL there (below a quarter of the 2000 N threshold).
+
+    The touchdown bound is the mesh's resolution: an OP_ref that tracks the recorded flight puts
+    its first node with a ski force over 10 N on the interval where the recorded skis reach the
+    snow, whichever local optimum it stops in. The hip and ACL bounds are not derived; they are
+    bounds with room over the spread across floating-point environments, where the local optimum
+    of OP_ref changes (bench/results/numerics_spread.json records each value and its margin)."""
+    from helpers import op_ref_flight_figures
+    f = op_ref_flight_figures(reference)
+    numerics.record("touchdown_error_over_interval", f["touchdown_error_s"] / f["interval_s"], 1.0)
+    for name, rms in f["hip_rms_m"].items():
+        numerics.record(f"flight_rms_over_sigma.{name}", rms / reference.settings.sigma[name], 1.5)
+    numerics.record("acl_t0_n", f["acl_t0_n"], 500.0)
+    numerics.record("binding_force_t0_n", f["binding_force_t0_n"], 1.0)
+    assert f["touchdown_error_s"] <= f["interval_s"] + 1e-9, f
+    assert f["flight_nodes"] >= 5
+    for name, rms in f["hip_rms_m"].items():
+        assert rms <= 1.5 * reference.settings.sigma[name], (name, rms)
+    assert f["binding_force_t0_n"] < 1.0 and f["acl_t0_n"] < 500.0, f
+
+
 def test_reference_file_round_trip(tmp_path, reference):
     path = tmp_path / "reference.h5"
     save_reference(path, reference, {"config_hash": "abc"})
@@ -79,11 +110,12 @@ def test_reference_file_round_trip(tmp_path, reference):
 
 @pytest.fixture(scope="module")
 def perturbed(model, reference):
-    """OP_per with the default warm start: OP_per(0) solved once (cold), then every landing
-    starts from its primal-dual solution."""
+    """OP_per with the default warm start: OP_per(0) solved once (cold, with the reference), then
+    every landing starts from its primal-dual solution."""
     return PerturbedProblem(model, reference, log=lambda _m: None)
 
 
+@pytest.mark.numerics
 def test_op_per_0_base_is_a_converged_solution_and_round_trips(tmp_path, model, perturbed, reference):
     base = perturbed.base
     assert base is not None and base.status in ("converged", "acceptable")
@@ -100,15 +132,25 @@ def test_op_per_0_base_is_a_converged_solution_and_round_trips(tmp_path, model, 
     assert back.iterations == base.iterations and back.objective == base.objective
 
 
-def test_warm_start_from_own_solution_needs_few_iterations(perturbed):
+@pytest.mark.numerics
+def test_warm_start_from_own_solution_needs_few_iterations(perturbed, numerics):
     """Primal and dual values of OP_per(0) are a solution of OP_per(0): warm-started from them
     with the small initial barrier, IPOPT only has to drive mu down again. A broken dual warm start
-    (multipliers ignored, misordered or of the wrong sign) costs hundreds of iterations here."""
+    (multipliers ignored, misordered or of the wrong sign) costs hundreds of iterations here.
+
+    Why 40 iterations and 1e-3 hold on any machine: started at a KKT point, IPOPT stays in its
+    basin (the start is the solution), so the count is that of the barrier's descent from
+    mu_init 1e-4 to tol 1e-6 (a few super-linear steps, about 10) whatever the rounding, and the
+    objective is that of the same optimum to within IPOPT's tol 1e-6 on the scaled KKT error; 1e-3
+    is room for OP_per(0) itself having stopped at that tolerance (spread across floating-point
+    environments: bench/results/numerics_spread.json)."""
     rec = perturbed.solve(np.zeros(7), index=0).record
     assert rec.ok
+    rel = abs(rec.objective - perturbed.base.objective) / abs(perturbed.base.objective)
+    numerics.record("iterations", rec.iterations, 40)
+    numerics.record("j2_rel_diff", rel, 1e-3)
     assert rec.iterations <= 40, rec.iterations
-    # same optimum to the solver's tolerance (measured: 1.2e-4 relative, the re-solve slightly lower)
-    assert rec.objective == pytest.approx(perturbed.base.objective, rel=1e-3)
+    assert rel <= 1e-3
 
 
 def test_kinematic_guess_is_consistent(model, perturbed, reference):
@@ -165,7 +207,8 @@ def test_resampled_reference_keeps_t1_state_and_horizon(reference):
         resample_reference(reference, h * 0.7)
 
 
-def test_unperturbed_op_per_stays_near_reference(perturbed, reference):
+@pytest.mark.numerics
+def test_unperturbed_op_per_stays_near_reference(perturbed, reference, numerics):
     """OP_per(0) starts from the reference state at t1 and must reach the reference posture at T.
     It minimises effort only (J2, no tracking), so it does not reproduce the reference path exactly:
     the paper's OP_per is a predictive problem, and the reference is optimal for J1 + J2, not J2."""
@@ -178,14 +221,18 @@ def test_unperturbed_op_per_stays_near_reference(perturbed, reference):
     np.testing.assert_allclose(rec.X[:, 0][idx], Xr[:, 0][idx], atol=1e-9)
     np.testing.assert_allclose(rec.X[:, -1][idx], Xr[:, -1][idx], atol=1e-7)
     dev = np.degrees(np.max(np.abs(rec.X[idx] - Xr[idx]), axis=1))
-    # Measured on this mesh (2026-12-14): up to 10 deg (ankle_r), 8-9 deg of knee flexion at IGC,
-    # J2 0.061 against the reference's 1.73 (J1 + J2): the effort-optimal path is a different,
-    # valid landing. 15 deg bounds "nearby"; the start, the end and the dynamics are exact.
-    assert np.max(dev) < 15.0, f"largest posture deviation from the reference {np.max(dev):.2f} deg"
+    # The effort-optimal path is a different, valid landing: up to 11.5-13.7 deg from the reference
+    # across five floating-point environments, J2 1.7-2.5 % of the reference's J1 + J2
+    # (bench/results/numerics_spread.json). 17.5 deg (25 % over the largest) bounds "nearby"; the
+    # start, the end and the dynamics are exact.
+    numerics.record("max_posture_deviation_deg", float(np.max(dev)), 17.5)
+    numerics.record("j2_over_reference_j", rec.objective / reference.record.objective, 1.0)
+    assert np.max(dev) < 17.5, f"largest posture deviation from the reference {np.max(dev):.2f} deg"
     assert rec.objective <= reference.record.objective
     assert max_dynamics_violation(perturbed.model, perturbed.mesh, rec.X, rec.U) < 1e-6
 
 
+@pytest.mark.numerics
 def test_perturbed_landing_meets_its_boundary_conditions(perturbed, reference):
     eps = np.array([3.0, -4.0, 3.0, 1.5, 2.0, -2.0, -1.0])  # deg, about a third of the paper's SDs
     res = perturbed.solve(eps, index=1)

@@ -120,9 +120,16 @@ def test_failing_compiler_is_reported(tmp_path):
     assert not list(tmp_path.glob("*.so"))
 
 
+@pytest.mark.numerics
 def test_solution_does_not_depend_on_derivative_evaluation(tmp_path):
     """A damped pendulum swing-up (duck-typed implicit model) solved with both derivative modes:
-    same optimum, same iterations."""
+    same optimum, same iterations.
+
+    Why the bounds hold on any machine: the two modes evaluate the same derivatives to rounding
+    (tested above), this small smooth problem has one optimum in the basin of the guess, and both
+    solves stop at IPOPT's KKT error 1e-10; so J agrees to 1e-8 relative and z to 1e-6 whatever
+    the arithmetic, and the two Newton paths differ by rounding only, which moves the stopping
+    test by at most one iteration (the alternate floating-point run of .ci/run checks it)."""
     g, l, c = 9.81, 1.0, 0.3
     x, xd, u = ca.SX.sym("x", 2), ca.SX.sym("xd", 2), ca.SX.sym("u", 1)
     res = ca.Function("residual", [x, xd, u], [ca.vertcat(xd[0] - x[1], xd[1] + g / l * ca.sin(x[0]) + c * x[1] - 30 * (u - 0.5))])

@@ -9,6 +9,8 @@ import json
 import numpy as np
 import pytest
 
+from helpers import op_ref_flight_figures
+
 
 @pytest.fixture(scope="module")
 def reference(tiny_study):
@@ -19,20 +21,23 @@ def reference(tiny_study):
 
 
 def test_touchdown_within_one_interval_of_the_recording(reference):
+    """Touchdown within one mesh interval of the recording's (the bound and its argument:
+    tests/test_ocp_solves.py::test_reference_flight_phase, which checks it on any machine's
+    arithmetic), and reference.json says the same."""
     ref, summary, _ = reference
-    td_data = ref.data.touchdown_estimate
-    k = int(np.searchsorted(ref.mesh.nodes, td_data)) - 1
-    assert abs(ref.touchdown - td_data) <= ref.mesh.steps[k] + 1e-9, (ref.touchdown, td_data)
+    f = op_ref_flight_figures(ref)
+    assert f["touchdown_error_s"] <= f["interval_s"] + 1e-9, f
     assert summary["touchdown_s"] == pytest.approx(ref.touchdown)
 
 
 def test_flight_phase_hip_tracking_within_one_and_a_half_sigma(reference):
+    """The flight hip RMS within 1.5 sigma (argued in tests/test_ocp_solves.py::
+    test_reference_flight_phase), and coherence.json's number is the recomputed one to rounding
+    (the same data, in the same process)."""
     ref, _, coh = reference
-    sel = ref.record.t <= ref.data.touchdown_estimate + 1e-9
-    assert sel.sum() >= 5
-    for i, name in ((0, "hip_x"), (1, "hip_y")):
-        err = ref.record.X[i, sel] - ref.data.at(name, ref.record.t[sel])
-        rms = float(np.sqrt(np.mean(err ** 2)))
+    f = op_ref_flight_figures(ref)
+    assert f["flight_nodes"] >= 5
+    for name, rms in f["hip_rms_m"].items():
         assert rms <= 1.5 * ref.settings.sigma[name], (name, rms)
         assert coh["op_ref"]["flight_tracking"][name]["rms"] == pytest.approx(rms, rel=1e-9)
 
