@@ -18,7 +18,10 @@ Faults injected, and what must hold:
 * **Damaged shards** (truncated, garbage, flipped bytes, values edited by hand, another config,
   another index range) stop the merge with an error naming the file; nothing is mixed in.
 * **Bad inputs** (config, recordings in both formats, model parameters): refused while the workflow
-  is parsed, before any job starts, naming the file and the field (and the row for data).
+  is parsed, before any job starts, naming the file and the field (and the row for data). Each
+  goes through the snakemake CLI (snakemake.cli.main in a fork of one interpreter that imported
+  it, ``snakemake_forked``); three of them also through ``python -m snakemake`` processes of
+  their own, which must print the same.
 * HDF5 files are closed on every path, including exceptions.
 * ``python -m skiacl solve-landing`` re-solves one landing with IPOPT's log and writes nothing.
 """
@@ -46,7 +49,7 @@ import yaml
 from skiacl.study import store
 from skiacl.study.store import StoreError, content_hash, merge_shards, read_landings, read_provenance, write_shard
 from study_fakes import fake_result
-from test_workflow_e2e import CONFIG, copy_study, job_counts, snakemake
+from test_workflow_e2e import ANALYSIS_TARGETS, CONFIG, copy_study, job_counts, snakemake
 
 pytestmark = pytest.mark.slow
 
@@ -121,7 +124,10 @@ def killed_and_resumed(tiny_study, tmp_path_factory) -> dict:
     """The tiny study with its shards removed (the reference is kept, to save a solve), shard size
     1 (3 shards): started through the CLI in its own session, a second invocation tried while
     shards are solving, then the whole process group SIGKILLed once a shard has finished and
-    another is still solving; then resumed with the documented commands. Returns what was seen."""
+    another is still solving; then resumed with the documented commands. Returns what was seen.
+    Every command targets the analysis outputs the bitwise comparison reads (ANALYSIS_TARGETS:
+    shards, merge, classification and Tables 1 and 2 of both variants), not the figures and
+    animations after them."""
     tree = copy_study(tiny_study, tmp_path_factory.mktemp("kill") / "tree")
     base = tree / "results/base"
     shutil.rmtree(base / "shards")
@@ -129,7 +135,7 @@ def killed_and_resumed(tiny_study, tmp_path_factory) -> dict:
     for p in (base / "logs").glob("shard_*.log"):
         p.unlink()
     (tree / "config/shard1.yaml").write_text(yaml.safe_dump({"study": {"shard_size": 1}}))
-    args = ["--cores", "2", *study_args("config/shard1.yaml")]
+    args = ["--cores", "2", *ANALYSIS_TARGETS, *study_args("config/shard1.yaml")]  # --configfile last
     cmd = [PY, "-m", "snakemake", "--directory", str(tree), *args]
     shards = [f"results/base/shards/shard_{k}.h5" for k in range(3)]
     seen: dict = {"tree": tree, "args": args}
@@ -217,7 +223,7 @@ def test_resume_recomputes_only_unfinished_shards(killed_and_resumed):
     assert r.returncode == 0, out[-5000:]
     planned = job_counts(out)
     assert planned.get("shard") == len(s["unfinished"]), (planned, s["unfinished"])
-    assert planned.get("merge") == 1 and "reference" not in planned and "perturbations" not in planned, planned
+    assert planned == {"shard": len(s["unfinished"]), "merge": 1, "classify": 2, "statistics": 2}, planned
     for shard, (mtime, sha) in s["finished_stat"].items():  # untouched: same bytes, same mtime
         st = (tree / shard).stat()
         assert (st.st_mtime_ns, hashlib.sha256((tree / shard).read_bytes()).hexdigest()) == (mtime, sha), shard
@@ -672,26 +678,106 @@ def _bad_cases() -> list[tuple[str, object, list[str]]]:
 BAD_CASES = _bad_cases()
 
 
+# `python -m snakemake <args>` for many invocations: the interpreter imports the snakemake CLI once
+# (about 2 s of CPU, most of what a refused parse costs) and runs each invocation in a fork of
+# itself that calls snakemake.cli.main(), which is all `python -m snakemake` does after that import
+# (snakemake/__main__.py), with the invocation's own working directory, argv and output file. At
+# most `parallel` forks at a time; each one's wall time is measured from the fork to its exit.
+FORKED_CLI = r"""
+import json, os, sys, time
+import snakemake.cli
+
+jobs, parallel = json.loads(sys.argv[1]), int(sys.argv[2])
+main = os.path.join(os.path.dirname(snakemake.cli.__file__), "__main__.py")  # argv[0] of `python -m snakemake`
+queue, running, done = list(enumerate(jobs)), {}, {}
+while queue or running:
+    while queue and len(running) < parallel:
+        i, job = queue.pop(0)
+        t0 = time.perf_counter()
+        pid = os.fork()
+        if pid == 0:
+            code = 1
+            try:
+                os.chdir(job["cwd"])
+                out = os.open(job["out"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+                os.dup2(out, 1)
+                os.dup2(out, 2)
+                sys.argv = [main, *job["args"]]
+                snakemake.cli.main()
+            except SystemExit as exc:
+                code = 0 if exc.code is None else exc.code if isinstance(exc.code, int) else 1
+            finally:
+                sys.stdout.flush()
+                sys.stderr.flush()
+                os._exit(code)
+        running[pid] = (i, t0)
+    pid, status = os.wait()
+    i, t0 = running.pop(pid)
+    done[i] = {"returncode": os.waitstatus_to_exitcode(status), "seconds": time.perf_counter() - t0}
+print(json.dumps([done[i] for i in range(len(jobs))]))
+"""
+
+
+def snakemake_forked(runs: list[tuple[Path, list[str]]], parallel: int = 2,
+                     timeout: float = 900) -> list[tuple[float, subprocess.CompletedProcess]]:
+    """(seconds, CompletedProcess with the merged output as stdout) of ``snakemake --directory
+    <tree> <args>`` for each (tree, args), run as the forks of :data:`FORKED_CLI`."""
+    jobs = [{"cwd": str(tree), "args": ["--directory", str(tree), *args], "out": str(tree / "snakemake.out")}
+            for tree, args in runs]
+    p = subprocess.Popen([PY, "-c", FORKED_CLI, json.dumps(jobs), str(parallel)], stdin=subprocess.DEVNULL,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        out, err = p.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        p.communicate()
+        pytest.fail(f"the forked snakemake invocations did not finish within {timeout} s")
+    assert p.returncode == 0, err[-3000:]
+    return [(d["seconds"], subprocess.CompletedProcess(["snakemake", *j["args"]], d["returncode"],
+                                                       Path(j["out"]).read_text(), ""))
+            for d, j in zip(json.loads(out), jobs)]
+
+
 @pytest.fixture(scope="module")
 def bad_input_runs(tiny_study, tmp_path_factory) -> dict:
-    """Every bad input through the real workflow command, each in a copy of the finished study,
-    two at a time: (elapsed seconds, CompletedProcess, results before, results after)."""
+    """Every bad input through the workflow command (``snakemake --cores 2 --configfile
+    config/test.yaml config/bad.yaml``), each in a copy of the finished study, two at a time
+    (:func:`snakemake_forked`): name -> (elapsed seconds, CompletedProcess, results before,
+    results after)."""
     root = tmp_path_factory.mktemp("bad_inputs")
+    trees, before = {}, {}
+    for name, override, _ in BAD_CASES:
+        tree = trees[name] = copy_study(tiny_study, root / name)
+        over = override(tree) if callable(override) else override
+        (tree / "config/bad.yaml").write_text(yaml.safe_dump(over))
+        before[name] = snapshot(tree / "results")
+    runs = snakemake_forked([(trees[c[0]], ["--cores", "2", *study_args("config/bad.yaml")]) for c in BAD_CASES])
+    out = {name: (seconds, r, before[name], snapshot(trees[name] / "results"))
+           for (name, _, _), (seconds, r) in zip(BAD_CASES, runs)}
+    print("\n[timing] bad inputs: " + ", ".join(f"{k} {v[0]:.1f} s" for k, v in out.items()))
+    return out
+
+
+#: Bad inputs also run through a fresh ``python -m snakemake`` process: a config value, a model
+#: parameter file, a recording; their outputs must be those of the forked invocations.
+CLI_CONTROLS = ("wrong_type", "model_missing_muscle", "recording_mot_nan_value")
+
+
+@pytest.fixture(scope="module")
+def bad_input_cli_runs(tiny_study, tmp_path_factory) -> dict:
+    """:data:`CLI_CONTROLS` as :func:`bad_input_runs` runs them, but each in its own ``python -m
+    snakemake`` process: name -> (tree, CompletedProcess)."""
+    root = tmp_path_factory.mktemp("bad_inputs_cli")
 
     def one(case):
         name, override, _ = case
         tree = copy_study(tiny_study, root / name)
         over = override(tree) if callable(override) else override
         (tree / "config/bad.yaml").write_text(yaml.safe_dump(over))
-        before = snapshot(tree / "results")
-        t0 = time.perf_counter()
-        r = snakemake(tree, "--cores", "2", *study_args("config/bad.yaml"), timeout=300)
-        return name, (time.perf_counter() - t0, r, before, snapshot(tree / "results"))
+        return name, (tree, snakemake(tree, "--cores", "2", *study_args("config/bad.yaml"), timeout=300))
 
     with ThreadPoolExecutor(max_workers=2) as pool:
-        runs = dict(pool.map(one, BAD_CASES))
-    print("\n[timing] bad inputs: " + ", ".join(f"{k} {v[0]:.1f} s" for k, v in runs.items()))
-    return runs
+        return dict(pool.map(one, [c for c in BAD_CASES if c[0] in CLI_CONTROLS]))
 
 
 def test_at_least_twenty_distinct_bad_inputs():
@@ -711,6 +797,20 @@ def test_bad_input_fails_while_parsing_naming_file_and_field(bad_input_runs, nam
     for frag in fragments:
         assert frag in out, f"{frag!r} not in:\n{out[-3000:]}"
     assert seconds < 60
+
+
+@pytest.mark.parametrize("name", CLI_CONTROLS)
+def test_bad_input_is_refused_alike_by_a_fresh_snakemake_process(bad_input_runs, bad_input_cli_runs, name):
+    """``python -m snakemake`` in a process of its own refuses the bad input with the same exit code
+    and prints the same lines (the copy's directory aside) as the forked invocation, so the forks
+    of :func:`bad_input_runs` are the workflow command, minus the cost of importing it."""
+    tree, r = bad_input_cli_runs[name]
+    _, forked, _, _ = bad_input_runs[name]
+    assert r.returncode == forked.returncode != 0
+
+    def lines(text: str, tree: str) -> list[str]:
+        return [ln for ln in text.replace(tree, "<tree>").splitlines() if ln.strip()]
+    assert sorted(lines(r.stdout + r.stderr, str(tree))) == sorted(lines(forked.stdout, forked.args[2]))
 
 
 def test_good_recordings_in_both_formats_pass_the_same_checks(tiny_study, tmp_path):

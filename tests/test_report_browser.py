@@ -167,7 +167,8 @@ def test_report_loads_in_a_headless_browser(report):
 
 def test_animation_plays_in_the_report_viewer(report, tmp_path):
     """Open the reference animation as a click would (the app's own setView with the item's data),
-    take a screenshot: the animation frame (vermillion and blue legs and traces) is on it."""
+    take a screenshot: the animation frame (vermillion and blue legs and traces) is on it. One
+    browser run takes the screenshot and dumps the DOM of the same page load."""
     from PIL import Image
     key = "results/base/animations/reference.gif.html"
     inject = ("<script>window.addEventListener('load', function () { setTimeout(function () {"
@@ -178,8 +179,7 @@ def test_animation_plays_in_the_report_viewer(report, tmp_path):
     assert sep, "no </body> in the report"
     page.write_text(head + inject + tail, encoding="utf-8")
     shot = tmp_path / "shot.png"
-    headless(f"--screenshot={shot}", "--window-size=1400,1000", page.as_uri())
-    dom = headless("--dump-dom", page.as_uri()).stdout
+    dom = headless(f"--screenshot={shot}", "--window-size=1400,1000", "--dump-dom", page.as_uri()).stdout
     assert re.search(r'<iframe[^>]+src="data:text/html', dom), "the report did not open the animation page"
     img = np.asarray(Image.open(shot).convert("RGB"), dtype=int)
 

@@ -1,7 +1,9 @@
 """The workflow on a real SLURM cluster: munged, slurmctld and slurmd started for one node on
 localhost (tests/slurm_cluster.py), the tiny config (config/test.yaml, n = 3) submitted through
 profiles/slurm with snakemake-executor-plugin-slurm, and the merged results compared with a local
-run of the same config.
+run of the same config. The SLURM run builds the solves and the analysis (SLURM_TARGETS: OP_ref and
+the shard array on the cluster, merge, classification, statistics, medoids, one figure and the
+sweep on the host), not every figure and animation, which are local rules either way.
 
 Needs the Debian packages slurmctld, slurmd, slurm-client and munge, and root (`.ci/slurm-setup`
 installs them; `.ci/run` calls it). Where they are missing the cluster tests are SKIPPED with the
@@ -33,7 +35,7 @@ from skiacl.config import REPO_ROOT
 
 sys.path.insert(0, str(Path(__file__).parent))
 from slurm_cluster import PARTITION, LocalSlurm, SlurmUnavailable, why_unavailable  # noqa: E402
-from test_workflow_e2e import copy_tree  # noqa: E402  (the same workflow files the e2e runs use)
+from test_workflow_e2e import copy_tree, job_counts  # noqa: E402  (the same workflow files the e2e runs use)
 
 pytestmark = pytest.mark.slow
 
@@ -94,16 +96,30 @@ def cluster():
         c.remove()
 
 
+#: What the SLURM run builds: every job that goes to the cluster (OP_ref, the shard array) and, on
+#: the submitting host, the local rules of the solve (recording, perturbations, merge) and of the
+#: analysis of both variants (classify, statistics, the medoids checkpoint, one figure, the sweep).
+#: Not the other figures, animations and exports: they are local rules that depend on nothing the
+#: cluster does differently (the tiny study builds and checks all of them, tests/conftest.py); they
+#: were 25 of the full run's 39 jobs and about half its wall time on a 2-core machine.
+SLURM_TARGETS = [f"results/{v}/{name}" for v in ("base", "low_threshold")
+                 for name in ("summary.json", "classification.csv", "tables/table1.csv", "medoids.json",
+                              "figures/fig2_peak_histograms.png")] + ["results/sweep/sweep.csv"]
+SLURM_JOBS = {"recording": 2, "perturbations": 1, "reference": 1, "shard": 2, "merge": 1, "classify": 2,
+              "statistics": 2, "medoids": 2, "fig_peak_histograms": 2, "sweep": 1}
+
+
 @pytest.fixture(scope="module")
 def slurm_run(cluster, tmp_path_factory):
-    """The tiny study, every target, through profiles/slurm on the local cluster."""
+    """The tiny study's solves and analysis (:data:`SLURM_TARGETS`) through profiles/slurm on the
+    local cluster."""
     tree = copy_tree(tmp_path_factory.mktemp("slurm"))
     env = cluster.env()
     env.pop("HDF5_USE_FILE_LOCKING", None)  # the profile sets it
     env["SBATCH_PARTITION"] = PARTITION     # read by the profile: exercises the documented route
     env.pop("SBATCH_ACCOUNT", None)         # no accounting here: an account could not be validated
     t0 = time.perf_counter()
-    r = snakemake(tree, "--workflow-profile", "profiles/slurm", "--configfile", CONFIG,
+    r = snakemake(tree, *SLURM_TARGETS, "--workflow-profile", "profiles/slurm", "--configfile", CONFIG,
                   "--jobs", "4", "--slurm-status-command", "squeue",
                   "--slurm-init-seconds-before-status-checks", "2", "--slurm-keep-successful-logs", env=env)
     wall = time.perf_counter() - t0
@@ -165,7 +181,8 @@ def test_slurm_run_submits_the_solves_and_finishes(cluster, slurm_run, capsys):
     single = re.findall(r"Job \d+ has been submitted with SLURM jobid (\d+)", log)
     arrays = re.findall(r"Submitted array job with Snakemake IDs ([\d,]+) and SLURM job ID (\d+)", log)
     array_tasks = sum(len(ids.split(",")) for ids, _ in arrays)
-    local = re.findall(r"^localrule (\w+):", log, re.M)
+    local = re.findall(r"^local(?:rule|checkpoint) (\w+):", log, re.M)
+    remote = re.findall(r"^(?:rule|checkpoint) (\w+):", log, re.M)
     ctld = cluster.controller_log()
     done = re.findall(r"_job_complete: JobId=(\S+) done", ctld)
     say(capsys, f"munged + slurmctld + slurmd up in {cluster.startup_seconds:.1f} s (node {cluster.node}: "
@@ -176,19 +193,19 @@ def test_slurm_run_submits_the_solves_and_finishes(cluster, slurm_run, capsys):
                 f"{len(single)} single job(s) {single} + {len(arrays)} array job(s) "
                 f"{[a[1] for a in arrays]} with {array_tasks} task(s); jobs completed on the controller: "
                 f"{len(done)} {done}; local rules on the submitting host: {len(local)}")
+    assert job_counts(log) == SLURM_JOBS, log[-5000:]   # what was planned: the solves and the analysis
     assert len(single) == 1, log[-5000:]                 # OP_ref
     assert len(arrays) == 1 and array_tasks == 2, log[-5000:]  # the 2 shards, one array job
     assert len(done) >= 3, ctld[-3000:]                  # 1 + 2 array tasks ran on the node
-    assert {"recording", "perturbations", "merge", "classify", "statistics", "sweep"} <= set(local)
+    assert sorted(remote) == ["reference", "shard", "shard"], remote  # only the solves went to the cluster
+    assert set(local) == set(SLURM_JOBS) - {"reference", "shard"}, local  # the rest ran on the host
     logs = tree / ".snakemake/slurm_logs"
     ref_logs = list((logs / "rule_reference").rglob("*.log"))
     shard_logs = list((logs / "rule_shard").rglob("*.log"))
     assert ref_logs and shard_logs, sorted(str(p) for p in logs.rglob("*"))
     assert not list(logs.glob("rule_classify*")) and not list(logs.glob("rule_fig_*"))
-    for v in ("base", "low_threshold"):
-        for name in ("summary.json", "classification.csv", "tables/table1.csv", "figures/fig2_peak_histograms.png"):
-            assert (tree / "results" / v / name).is_file(), (v, name)
-    assert (tree / "results/sweep/sweep.csv").is_file()
+    for target in SLURM_TARGETS:  # summary, classification, Table 1, Fig. 2, medoids per variant; the sweep
+        assert (tree / target).is_file(), target
     for k in (0, 1):
         assert "global index" in (tree / f"results/base/logs/shard_{k}.log").read_text()
 
@@ -219,6 +236,7 @@ def test_slurm_results_equal_a_local_run(slurm_run, local_run, capsys):
     for k in ("status", "iterations", "config_hash", "touchdown_s", "t1_s"):
         assert rb[k] == ra[k], k
     assert rb["objective"] == pytest.approx(ra["objective"], rel=1e-9)
-    say(capsys, f"SLURM run of everything: {s_wall:.1f} s (local run: the session's shared tiny study); "
+    say(capsys, f"SLURM run of the solves and the analysis: {s_wall:.1f} s (local run: the session's shared "
+                f"tiny study); "
                 f"statuses {b['status'].tolist()}; landings bitwise equal to the local run's: {same_bits} "
                 f"(sha256 {content_hash(s_tree / 'results/base/landings.h5')[:12]})")

@@ -34,6 +34,10 @@ FIGURES = ("fig1_model", "fig2_peak_histograms", "fig3ab_posture_boxplots", "fig
            "reference_acl", "fig_acl_decomposition")
 ANIMATIONS = ("reference", "medoid_injury_prone", "medoid_non_injury_prone")
 SOLVE_RULES = {"recording", "reference", "perturbations", "shard", "merge"}
+#: The analysis outputs of both variants (classification, summary, Tables 1 and 2): the targets of
+#: the runs that check the analysis without rebuilding every figure and animation.
+ANALYSIS_TARGETS = [f"results/{v}/{name}" for v in VARIANTS
+                    for name in ("classification.csv", "summary.json", "tables/table1.csv", "tables/table2.csv")]
 TIMINGS: dict = {}
 
 
@@ -246,7 +250,10 @@ def test_classification_and_statistics_match_the_merged_file(study, variant, thr
 
 def test_analysis_of_included_landings_reruns_no_solve(study, tmp_path):
     """Mark the stored landings converged (a doctored copy): re-running the workflow reruns only the
-    analysis (nothing is solved again), and classification and tables match independent code."""
+    analysis (nothing is solved again), and classification and tables match independent code. The
+    whole workflow is planned (dry run: no solve among its jobs); the run builds the analysis
+    outputs (ANALYSIS_TARGETS: classify and statistics of both variants, and nothing else), not
+    every figure and animation after them."""
     tree = copy_study(study, tmp_path / "doctored")
     merged = tree / "results/base/landings.h5"
     with h5py.File(merged, "r+") as f:
@@ -259,7 +266,8 @@ def test_analysis_of_included_landings_reruns_no_solve(study, tmp_path):
     planned = job_counts(dry.stdout + dry.stderr)
     assert planned and not (set(planned) & SOLVE_RULES), planned
     assert {"classify", "statistics", "fig_peak_histograms", "sweep"} <= set(planned)
-    run(tree, "--configfile", CONFIG, label="analysis rerun on doctored landings")
+    r = run(tree, *ANALYSIS_TARGETS, "--configfile", CONFIG, label="analysis rerun on doctored landings")
+    assert job_counts(r.stdout + r.stderr) == {"classify": 2, "statistics": 2}, r.stdout[-3000:]
     for variant, threshold in (("base", 2000.0), ("low_threshold", 1000.0)):
         c = check_classification(tree, variant, threshold)
         assert c["included"].all()
