@@ -1,0 +1,270 @@
+"""Mesh convergence of the number that classifies a landing: its peak ACL force.
+
+The same seeded perturbed landings (seed 1, the paper's SDs) are solved on uniform meshes of
+20, 10 and 5 ms, each in two ways:
+
+- ``per_mesh``: each mesh with its own OP_ref and OP_per(0), as the study runs on that mesh
+  (``ocp.mesh_step`` changed, everything else from the config);
+- ``common``: one OP_ref (the finest mesh's) resampled onto each mesh's OP_per horizon
+  (``skiacl.ocp.problems.resample_reference``), OP_per(0) solved on each mesh, so the change
+  of the perturbed problem is separated from that of the reference.
+
+One record per (mode, mesh, landing) is appended to a JSON-lines file as soon as it is solved
+(peak ACL force and its time per knee, J2, class, touchdown, iterations, CPU), and a rerun skips
+what is there: a run that spans sessions loses nothing. References are kept in ``--workdir``
+(recomputed if missing). ``--report`` (also at the end of every run) summarises the records in
+bench/results/mesh_convergence.json: per mode and mesh the class agreement with the finest mesh,
+the fraction of landings whose deciding peak (the larger knee's) is within 10 % of the finest
+mesh's, the observed order of convergence of that peak, the cost per landing, and the first
+uniform mesh that reaches class agreement >= 95 % with >= 90 % of peaks within 10 %.
+
+    python bench/mesh_convergence.py [--config config/config.yaml] [--n 30] [--seed 1]
+        [--steps 0.02 0.01 0.005] [--modes per_mesh common] [--part 0/1] [--report]
+        [--records bench/results/mesh_convergence.jsonl] [--workdir bench/work/mesh_convergence]
+
+``--part k/K`` solves only the landings i with i % K == k (run K processes for K cores; each
+mesh's references are solved by the process that first needs them, under a lock). One thread
+per process.
+"""
+from __future__ import annotations
+
+import os
+
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_v] = "1"
+
+import argparse  # noqa: E402
+import fcntl  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from benchio import REPO, save_json  # noqa: E402
+
+PAPER_SD = {"trunk": 9.2, "hip": 9.4, "knee": 8.7, "ankle": 5.2}  # deg, Barone et al. 1999 via the paper
+PEAK_FLOOR_N = 20.0  # peaks compared relative to max(finest peak, 1 % of the 2000 N threshold)
+
+
+def _key(mode: str, step: float, index: int) -> str:
+    return f"{mode}|{step:g}|{index}"
+
+
+def read_records(path: Path) -> dict:
+    """(mode|step|index) -> record of the JSON-lines file (a torn last line is ignored)."""
+    out = {}
+    if path.exists():
+        for line in path.read_text().splitlines():
+            try:
+                r = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            out[_key(r["mode"], r["step"], r["index"])] = r
+    return out
+
+
+def append_record(path: Path, rec: dict) -> None:
+    """One line, one write() with O_APPEND: whole lines even with two processes appending."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
+        os.write(fd, (json.dumps(rec, separators=(",", ":")) + "\n").encode())
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+class References:
+    """The solved references of each mode and mesh, computed once and kept in ``workdir``."""
+
+    def __init__(self, model, data, ocp: dict, steps: list[float], workdir: Path, log):
+        self.model, self.data, self.ocp, self.steps, self.workdir, self.log = model, data, ocp, steps, workdir, log
+        self.cache: dict = {}
+
+    def _solved(self, path: Path, make):
+        from skiacl.ocp.io import load_reference, save_reference
+        self.workdir.mkdir(parents=True, exist_ok=True)
+        with open(str(path) + ".lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            if not path.exists():
+                c0 = time.process_time()
+                ref = make()
+                save_reference(path, ref, {"config_hash": "bench/mesh_convergence.py"})
+                self.log(f"{path.name}: solved in {time.process_time() - c0:.0f} s CPU")
+        return load_reference(path)
+
+    def own(self, step: float):
+        """OP_ref and OP_per(0) solved on a uniform mesh of ``step`` s (the study on that mesh)."""
+        from skiacl.ocp import OcpSettings, solve_study_reference
+        key = ("per_mesh", step)
+        if key not in self.cache:
+            s = OcpSettings.from_dict(dict(self.ocp, mesh_step=float(step), mesh_fine_step=None))
+            self.cache[key] = self._solved(self.workdir / f"ref_{step * 1e3:g}ms.h5",
+                                           lambda: solve_study_reference(self.model, self.data, s, log=self.log))
+        return self.cache[key]
+
+    def common(self, step: float):
+        """The finest mesh's OP_ref resampled onto OP_per's horizon at ``step``, OP_per(0) solved there."""
+        from skiacl.ocp import solve_base
+        from skiacl.ocp.problems import resample_reference
+        key = ("common", step)
+        if key not in self.cache:
+            finest = self.own(min(self.steps))
+
+            def make():
+                ref = resample_reference(finest, step)
+                ref.base = solve_base(self.model, ref, ref.settings, log=self.log)
+                return ref
+            self.cache[key] = self._solved(self.workdir / f"common_{step * 1e3:g}ms.h5", make)
+        return self.cache[key]
+
+
+def solve_landing(prob, eps_deg: np.ndarray, index: int, threshold: float) -> dict:
+    """One perturbed landing of ``prob`` (a PerturbedProblem, built once per mode and mesh): the
+    record fields of the JSON-lines file. CPU and wall seconds are the solve's alone."""
+    ref = prob.ref
+    c0, w0 = time.process_time(), time.perf_counter()
+    r = prob.solve(eps_deg, index=index).record
+    a = r.analysis
+    ok = r.status != "failed"
+    peaks = [float(v) for v in a.peak_acl] if ok else [math.nan, math.nan]
+    return {"status": r.status, "iterations": int(r.iterations), "cpu_seconds": time.process_time() - c0,
+            "wall_seconds": time.perf_counter() - w0, "j2": float(r.objective) if ok else math.nan,
+            "peak_acl_r": peaks[0], "peak_acl_l": peaks[1],
+            "peak_time_after_igc_r": float(a.peak_time_after_igc[0]) if ok else math.nan,
+            "peak_time_after_igc_l": float(a.peak_time_after_igc[1]) if ok else math.nan,
+            "touchdown_s": float(a.touchdown) if ok else math.nan,
+            "injury_prone": bool(max(peaks) > threshold) if ok else None,
+            "intervals": int(prob.mesh.n), "t1_s": float(ref.t1), "attempts": ";".join(r.attempts)[:300]}
+
+
+def summarise(records: dict, steps: list[float], modes: list[str], default_step: float, threshold: float) -> dict:
+    """Per mode and mesh: agreement with the finest mesh, peaks within 10 %, observed order, cost."""
+    steps = sorted(steps, reverse=True)
+    finest = steps[-1]
+    out: dict = {}
+    for mode in modes:
+        rec = {(r["step"], r["index"]): r for r in records.values() if r["mode"] == mode}
+        idx = sorted({i for (_, i) in rec})
+        m: dict = {"meshes": {}}
+        for h in steps:
+            pairs = [(rec[(h, i)], rec[(finest, i)]) for i in idx
+                     if (h, i) in rec and (finest, i) in rec
+                     and rec[(h, i)]["status"] != "failed" and rec[(finest, i)]["status"] != "failed"]
+            rows = [r for (s, _), r in rec.items() if s == h]
+            agree = [a["injury_prone"] == f["injury_prone"] for a, f in pairs]
+            rel = [abs(max(a["peak_acl_r"], a["peak_acl_l"]) - max(f["peak_acl_r"], f["peak_acl_l"]))
+                   / max(max(f["peak_acl_r"], f["peak_acl_l"]), PEAK_FLOOR_N) for a, f in pairs]
+            cpu = [r["cpu_seconds"] for r in rows]
+            m["meshes"][f"{h * 1e3:g} ms"] = {
+                "step_s": h, "landings": len(rows), "converged": sum(r["status"] != "failed" for r in rows),
+                "compared_with_finest": len(pairs),
+                "class_agreement_with_finest": float(np.mean(agree)) if agree else None,
+                "peak_within_10pct_of_finest": float(np.mean(np.array(rel) <= 0.10)) if rel else None,
+                "median_rel_peak_diff": float(np.median(rel)) if rel else None,
+                "injury_prone": sum(bool(r["injury_prone"]) for r in rows),
+                "median_cpu_seconds": float(np.median(cpu)) if cpu else None,
+                "median_iterations": float(np.median([r["iterations"] for r in rows])) if rows else None}
+        orders = []
+        if len(steps) >= 3:
+            h0, h1, h2 = steps[-3:]
+            for i in idx:
+                trio = [rec.get((h, i)) for h in (h0, h1, h2)]
+                if all(t is not None and t["status"] != "failed" for t in trio):
+                    p = [max(t["peak_acl_r"], t["peak_acl_l"]) for t in trio]
+                    d1, d2 = abs(p[0] - p[1]), abs(p[1] - p[2])
+                    if d2 > 0 and d1 > 0:
+                        orders.append(math.log2(d1 / d2))
+        m["observed_order"] = {"meshes_s": steps[-3:], "n": len(orders),
+                               "median": float(np.median(orders)) if orders else None,
+                               "q1": float(np.percentile(orders, 25)) if orders else None,
+                               "q3": float(np.percentile(orders, 75)) if orders else None}
+        first = None
+        for h in steps:
+            s = m["meshes"][f"{h * 1e3:g} ms"]
+            if h != finest and s["class_agreement_with_finest"] is not None \
+                    and s["class_agreement_with_finest"] >= 0.95 and s["peak_within_10pct_of_finest"] >= 0.90:
+                first = h
+                break
+        m["first_uniform_mesh_meeting_95pct_class_and_90pct_peak"] = first
+        out[mode] = m
+    main_mode = "per_mesh" if "per_mesh" in out else modes[0]
+    main = out[main_mode]["meshes"]
+    d = main.get(f"{default_step * 1e3:g} ms", {})
+    return {
+        "finest_mesh_s": finest, "summary_mode": main_mode,
+        "class_agreement_with_finest": {k: v["class_agreement_with_finest"] for k, v in main.items()},
+        "peak_within_10pct_of_finest": {k: v["peak_within_10pct_of_finest"] for k, v in main.items()},
+        "default_mesh_s": default_step,
+        "default_mesh_class_agreement": d.get("class_agreement_with_finest"),
+        "default_mesh_peak_within_10pct": d.get("peak_within_10pct_of_finest"),
+        "modes": out,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--config", default="config/config.yaml")
+    ap.add_argument("--n", type=int, default=30)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--steps", type=float, nargs="+", default=[0.02, 0.01, 0.005])
+    ap.add_argument("--modes", nargs="+", default=["per_mesh", "common"], choices=["per_mesh", "common"])
+    ap.add_argument("--part", default="0/1", help="k/K: solve the landings i with i %% K == k")
+    ap.add_argument("--report", action="store_true", help="only summarise the records")
+    ap.add_argument("--records", default=str(REPO / "bench" / "results" / "mesh_convergence.jsonl"))
+    ap.add_argument("--workdir", default=str(REPO / "bench" / "work" / "mesh_convergence"))
+    ap.add_argument("--out", default=str(REPO / "bench" / "results" / "mesh_convergence.json"))
+    a = ap.parse_args(argv)
+    k, K = (int(x) for x in a.part.split("/"))
+    records_path = Path(a.records)
+    from skiacl.data import load_recording
+    from skiacl.model import SkierModel
+    from skiacl.ocp import PerturbedProblem, TrackingData
+    from skiacl.provenance import package_versions
+    from skiacl.study.perturbations import draw_perturbations
+    from skiacl.studyconfig import load_workflow_config
+    cfg = load_workflow_config([a.config] if Path(a.config).resolve() != (REPO / "config/config.yaml").resolve() else [],
+                               base=REPO / "config" / "config.yaml")
+    threshold = float(cfg["study"]["threshold"])
+    steps = sorted(a.steps, reverse=True)
+    if not a.report:
+        model = SkierModel.from_config(REPO / cfg["model_parameters"], cfg["model_overrides"])
+        data = TrackingData.from_recording(load_recording(REPO / cfg["recording"]["path"]))
+        log = lambda m: print(m, flush=True)  # noqa: E731
+        refs = References(model, data, cfg["ocp"], steps, Path(a.workdir), log=lambda m: None)
+        eps = draw_perturbations(a.seed, a.n, PAPER_SD)
+        done = read_records(records_path)
+        todo = [(mode, h, i) for mode in a.modes for h in steps for i in range(a.n)
+                if i % K == k and _key(mode, h, i) not in done]
+        log(f"{len(todo)} solves to do ({len(done)} records already in {records_path.name})")
+        problems: dict = {}
+        for j, (mode, h, i) in enumerate(todo, 1):
+            if (mode, h) not in problems:
+                ref = refs.own(h) if mode == "per_mesh" else refs.common(h)
+                problems[(mode, h)] = PerturbedProblem(model, ref, ref.settings, base=ref.base, log=lambda m: None)
+            r = solve_landing(problems[(mode, h)], eps[i], i, threshold)
+            r.update({"mode": mode, "step": h, "index": i, "seed": a.seed, "eps_deg": [float(v) for v in eps[i]]})
+            append_record(records_path, r)
+            log(f"[{j}/{len(todo)}] {mode} {h * 1e3:g} ms landing {i}: {r['status']}, peak "
+                f"{r['peak_acl_r']:.0f}/{r['peak_acl_l']:.0f} N, J2 {r['j2']:.4g}, {r['iterations']} it, "
+                f"{r['cpu_seconds']:.0f} s CPU")
+    records = read_records(records_path)
+    summary = summarise(records, steps, a.modes, float(cfg["ocp"]["mesh_step"]), threshold)
+    out = {"benchmark": "mesh_convergence", "config": a.config, "n": a.n, "seed": a.seed, "sd_deg": PAPER_SD,
+           "steps_s": steps, "threshold_n": threshold, "records_file": records_path.name,
+           "records": len(records), "versions": package_versions(),
+           "note": "finest mesh: the finest uniform step given; the graded 2.5 ms impact-window mesh is not built yet",
+           **summary}
+    save_json(out, a.out)
+    print(json.dumps({k_: out[k_] for k_ in ("class_agreement_with_finest", "peak_within_10pct_of_finest",
+                                             "default_mesh_class_agreement", "default_mesh_peak_within_10pct")},
+                     indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
