@@ -6,8 +6,9 @@ The same seeded perturbed landings (seed 1, the paper's SDs) are solved on unifo
 - ``per_mesh``: each mesh with its own OP_ref and OP_per(0), as the study runs on that mesh
   (``ocp.mesh_step`` changed, everything else from the config);
 - ``common``: one OP_ref (the finest mesh's) resampled onto each mesh's OP_per horizon
-  (``skiacl.ocp.problems.resample_reference``), OP_per(0) solved on each mesh, so the change
-  of the perturbed problem is separated from that of the reference.
+  (``skiacl.ocp.problems.resample_reference``, with the step nearest the nominal one that
+  divides the horizon; records carry it as ``step_actual_s``), OP_per(0) solved on each mesh, so
+  the change of the perturbed problem is separated from that of the reference.
 
 One record per (mode, mesh, landing) is appended to a JSON-lines file as soon as it is solved
 (peak ACL force and its time per knee, J2, class, touchdown, iterations, CPU), and a rerun skips
@@ -116,7 +117,9 @@ class References:
             finest = self.own(min(self.steps))
 
             def make():
-                ref = resample_reference(finest, step)
+                # the nearest step that divides the finest reference's OP_per horizon [t1, T]
+                horizon = float(finest.mesh.nodes[-1]) - float(finest.t1)
+                ref = resample_reference(finest, horizon / max(2, round(horizon / step)))
                 ref.base = solve_base(self.model, ref, ref.settings, log=self.log)
                 return ref
             self.cache[key] = self._solved(self.workdir / f"common_{step * 1e3:g}ms.h5", make)
@@ -139,7 +142,7 @@ def solve_landing(prob, eps_deg: np.ndarray, index: int, threshold: float) -> di
             "peak_time_after_igc_l": float(a.peak_time_after_igc[1]) if ok else math.nan,
             "touchdown_s": float(a.touchdown) if ok else math.nan,
             "injury_prone": bool(max(peaks) > threshold) if ok else None,
-            "intervals": int(prob.mesh.n), "t1_s": float(ref.t1), "attempts": ";".join(r.attempts)[:300]}
+            "intervals": int(prob.mesh.n), "step_actual_s": float(prob.mesh.steps[0]), "t1_s": float(ref.t1), "attempts": ";".join(r.attempts)[:300]}
 
 
 def summarise(records: dict, steps: list[float], modes: list[str], default_step: float, threshold: float) -> dict:
