@@ -2,7 +2,7 @@
 central differences of re-solved problems, the continuation against a direct solve, determinism,
 and the reference's reuse by OP_per-only settings.
 
-Solved for real on the CI-sized mesh of tests/test_ocp_solves.py (20 ms over touchdown - 0.12 s ..
+Solved for real on the CI-sized mesh of tests/conftest.py (COARSE: 20 ms over touchdown - 0.12 s ..
 touchdown + 0.06 s: OP_per has 8 intervals, 866 variables), so each solve takes a fraction of a second.
 """
 from __future__ import annotations
@@ -12,13 +12,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from skiacl.config import REPO_ROOT
 from skiacl.ocp import OcpSettings, PerturbedProblem
 from skiacl.ocp.continuation import _base_point, base_sensitivity, predict, warm_start_distance
 from skiacl.ocp.problems import _replace
 from skiacl.ocp.settings import POSTURE, SOLVE_PATH_ONLY, same_base_problem
 
-RECORDING = REPO_ROOT / "data" / "recordings" / "synthetic_landing.csv"
 QUIET = lambda _m: None  # noqa: E731
 
 # IPOPT options of the comparisons that must meet in one optimum: the KKT error driven to 1e-10
