@@ -5,6 +5,13 @@ The same seeded perturbed landings (seed 1, the paper's SDs) are solved on unifo
 
 - ``per_mesh``: each mesh with its own OP_ref and OP_per(0), as the study runs on that mesh
   (``ocp.mesh_step`` changed, everything else from the config);
+- ``graded``: the finest reference of each landing: the 10 ms study (its own OP_ref) with the
+  landing refined once, to 2.5 ms over its own impact window (``skiacl.ocp.refine``: the window
+  around the 10 ms solution's IGC, graded by halves into the 10 ms mesh elsewhere); recorded
+  under step 0.0025;
+- ``adaptive``: the study's default mesh (``ocp.mesh_step``, its own OP_ref) with the impact-adaptive
+  refinement of the config's ``ocp.refinement`` (enabled here), recorded under the default step
+  with every level;
 - ``common``: one OP_ref (the finest mesh's) resampled onto each mesh's OP_per horizon
   (``skiacl.ocp.problems.resample_reference``, with the step nearest the nominal one that
   divides the horizon; records carry it as ``step_actual_s``), OP_per(0) solved on each mesh, so
@@ -35,6 +42,7 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_v] = "1"
 
 import argparse  # noqa: E402
+import copy  # noqa: E402
 import fcntl  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
@@ -48,7 +56,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from benchio import REPO, save_json  # noqa: E402
 
 PAPER_SD = {"trunk": 9.2, "hip": 9.4, "knee": 8.7, "ankle": 5.2}  # deg, Barone et al. 1999 via the paper
-PEAK_FLOOR_N = 20.0  # peaks compared relative to max(finest peak, 1 % of the 2000 N threshold)
+PEAK_FLOOR_N = 20.0
+GRADED_COARSE, GRADED_FINE = 0.01, 0.0025  # the finest reference: 10 ms, 2.5 ms over the impact window  # peaks compared relative to max(finest peak, 1 % of the 2000 N threshold)
 
 
 def _key(mode: str, step: float, index: int) -> str:
@@ -126,86 +135,167 @@ class References:
         return self.cache[key]
 
 
+def in_air_acl(analysis, mesh) -> float:
+    """Largest ACL force (N, either knee) at interval midpoints before IGC (the flight phase)."""
+    acl = np.asarray(analysis.acl, float)
+    before = mesh.midpoints < analysis.touchdown if np.isfinite(analysis.touchdown) else np.zeros(mesh.n, bool)
+    return float(np.max(acl[:, before])) if before.any() and np.isfinite(acl).all() else math.nan
+
+
 def solve_landing(prob, eps_deg: np.ndarray, index: int, threshold: float) -> dict:
     """One perturbed landing of ``prob`` (a PerturbedProblem, built once per mode and mesh): the
-    record fields of the JSON-lines file. CPU and wall seconds are the solve's alone."""
+    record fields of the JSON-lines file. CPU and wall seconds are the solve's alone (every level
+    of a refined landing); iterations count every attempt's. A refined landing reports its last
+    successful level, and lists every level."""
     ref = prob.ref
     c0, w0 = time.process_time(), time.perf_counter()
-    r = prob.solve(eps_deg, index=index).record
+    res = prob.solve(eps_deg, index=index)
+    r0 = res.record
+    rf = res.refinement
+    r = rf.record if (rf is not None and rf.final_level > 0) else r0
+    mesh = rf.mesh if (rf is not None and rf.final_level > 0) else prob.mesh
     a = r.analysis
     ok = r.status != "failed"
     peaks = [float(v) for v in a.peak_acl] if ok else [math.nan, math.nan]
-    return {"status": r.status, "iterations": int(r.iterations), "cpu_seconds": time.process_time() - c0,
+    extra = {}
+    if rf is not None:
+        extra = {"levels": [dict(lv.__dict__) for lv in rf.levels], "final_level": rf.final_level,
+                 "mesh_converged": bool(rf.converged), "peak_error_r": float(rf.peak_error[0]),
+                 "peak_error_l": float(rf.peak_error[1]), "window_s": [float(prob.mesh.nodes[rf.window[0]]),
+                                                                        float(prob.mesh.nodes[rf.window[1]])]}
+    iterations = int(r0.iterations) + (sum(max(0, lv.iterations) for lv in rf.levels[1:]) if rf else 0)
+    return {**extra, "status": r0.status if r is r0 else r.status, "iterations": iterations,
+            "in_air_acl_max": in_air_acl(a, mesh) if ok else math.nan,
+            "in_air_acl_max_study_mesh": in_air_acl(r0.analysis, prob.mesh) if r0.status != "failed" else math.nan,
+            "cpu_seconds": time.process_time() - c0,
             "wall_seconds": time.perf_counter() - w0, "j2": float(r.objective) if ok else math.nan,
             "peak_acl_r": peaks[0], "peak_acl_l": peaks[1],
             "peak_time_after_igc_r": float(a.peak_time_after_igc[0]) if ok else math.nan,
             "peak_time_after_igc_l": float(a.peak_time_after_igc[1]) if ok else math.nan,
             "touchdown_s": float(a.touchdown) if ok else math.nan,
             "injury_prone": bool(max(peaks) > threshold) if ok else None,
-            "intervals": int(prob.mesh.n), "step_actual_s": float(prob.mesh.steps[0]), "t1_s": float(ref.t1), "attempts": ";".join(r.attempts)[:300]}
+            "intervals": int(mesh.n), "step_actual_s": float(np.min(mesh.steps)), "t1_s": float(ref.t1),
+            "attempts": ";".join(r0.attempts)[:600]}
 
 
-def summarise(records: dict, steps: list[float], modes: list[str], default_step: float, threshold: float) -> dict:
-    """Per mode and mesh: agreement with the finest mesh, peaks within 10 %, observed order, cost."""
+def _peak(r: dict) -> float:
+    return max(r["peak_acl_r"], r["peak_acl_l"])
+
+
+def _ok(r: dict | None) -> bool:
+    return r is not None and r["status"] != "failed" and np.isfinite(_peak(r))
+
+
+def _variants(records: dict) -> list[tuple[str, str, float]]:
+    """(label, mode, step) of every solved variant, coarse to fine."""
+    seen = sorted({(r["mode"], r["step"]) for r in records.values()}, key=lambda ms: (ms[0], -ms[1]))
+    out = []
+    for mode, h in seen:
+        label = {"per_mesh": f"{h * 1e3:g} ms", "common": f"{h * 1e3:g} ms (common OP_ref)",
+                 "graded": f"graded ({h * 1e3:g} ms window, 10 ms elsewhere)",
+                 "adaptive": f"adaptive ({h * 1e3:g} ms + impact levels)"}[mode]
+        out.append((label, mode, h))
+    return out
+
+
+def compare(records: dict, mode: str, step: float, finest: dict, threshold: float) -> dict:
+    """One variant against the finest solution of each landing (``finest``: index -> record)."""
+    rows = [r for r in records.values() if r["mode"] == mode and r["step"] == step]
+    pairs = [(r, finest[r["index"]]) for r in rows if _ok(r) and r["index"] in finest
+             and finest[r["index"]] is not r]
+    agree = [a["injury_prone"] == f["injury_prone"] for a, f in pairs]
+    rel = [abs(_peak(a) - _peak(f)) / max(_peak(f), PEAK_FLOOR_N) for a, f in pairs]
+    cpu = [r["cpu_seconds"] for r in rows]
+    its = [r["iterations"] for r in rows]
+    air = [r.get("in_air_acl_max", math.nan) for r in rows if _ok(r)]
+    air = [v for v in air if np.isfinite(v)]
+    out = {"mode": mode, "step_s": step, "landings": len(rows), "converged": int(sum(bool(_ok(r)) for r in rows)),
+           "compared_with_finest": len(pairs),
+           "class_agreement_with_finest": float(np.mean(agree)) if agree else None,
+           "class_disagreements": [int(a["index"]) for (a, f), g in zip(pairs, agree) if not g],
+           "peak_within_10pct_of_finest": float(np.mean(np.array(rel) <= 0.10)) if rel else None,
+           "median_rel_peak_diff": float(np.median(rel)) if rel else None,
+           "max_rel_peak_diff": float(np.max(rel)) if rel else None,
+           "injury_prone": sum(bool(r["injury_prone"]) for r in rows if _ok(r)),
+           "median_cpu_seconds": float(np.median(cpu)) if cpu else None,
+           "mean_cpu_seconds": float(np.mean(cpu)) if cpu else None,
+           "median_iterations": float(np.median(its)) if its else None,
+           "cpu_ms_per_iteration": float(1e3 * np.sum(cpu) / max(1, np.sum(its))) if its else None,
+           "in_air_acl_max_median_n": float(np.median(air)) if air else None,
+           "in_air_acl_max_max_n": float(np.max(air)) if air else None,
+           "in_air_acl_above_1000n": int(np.sum(np.array(air) > 1000.0)) if air else 0}
+    if mode == "adaptive":
+        ad = [r for r in rows if "levels" in r]
+        out["mesh_converged"] = sum(bool(r.get("mesh_converged")) for r in ad)
+        out["final_level_counts"] = {str(k): sum(r.get("final_level") == k for r in ad) for k in range(4)}
+        out["numerically_uncertain"] = sum(
+            _uncertain(r, threshold) for r in ad if _ok(r))
+    return out
+
+
+def _uncertain(r: dict, threshold: float) -> bool:
+    from skiacl.ocp.refine import numerically_uncertain
+    return numerically_uncertain([r["peak_acl_r"], r["peak_acl_l"]], [r.get("peak_error_r", math.nan),
+                                                                       r.get("peak_error_l", math.nan)], threshold)
+
+
+def summarise(records: dict, steps: list[float], modes: list[str], default_step: float, threshold: float,
+              default_adaptive: bool = False) -> dict:
+    """Every variant against the finest solution of each landing: the graded 2.5 ms impact-window
+    mesh where it was solved, else the finest uniform mesh; plus the observed order of the
+    uniform meshes, the cost and the in-air ACL forces."""
     steps = sorted(steps, reverse=True)
-    finest = steps[-1]
-    out: dict = {}
-    for mode in modes:
-        rec = {(r["step"], r["index"]): r for r in records.values() if r["mode"] == mode}
-        idx = sorted({i for (_, i) in rec})
-        m: dict = {"meshes": {}}
-        for h in steps:
-            pairs = [(rec[(h, i)], rec[(finest, i)]) for i in idx
-                     if (h, i) in rec and (finest, i) in rec
-                     and rec[(h, i)]["status"] != "failed" and rec[(finest, i)]["status"] != "failed"]
-            rows = [r for (s, _), r in rec.items() if s == h]
-            agree = [a["injury_prone"] == f["injury_prone"] for a, f in pairs]
-            rel = [abs(max(a["peak_acl_r"], a["peak_acl_l"]) - max(f["peak_acl_r"], f["peak_acl_l"]))
-                   / max(max(f["peak_acl_r"], f["peak_acl_l"]), PEAK_FLOOR_N) for a, f in pairs]
-            cpu = [r["cpu_seconds"] for r in rows]
-            m["meshes"][f"{h * 1e3:g} ms"] = {
-                "step_s": h, "landings": len(rows), "converged": sum(r["status"] != "failed" for r in rows),
-                "compared_with_finest": len(pairs),
-                "class_agreement_with_finest": float(np.mean(agree)) if agree else None,
-                "peak_within_10pct_of_finest": float(np.mean(np.array(rel) <= 0.10)) if rel else None,
-                "median_rel_peak_diff": float(np.median(rel)) if rel else None,
-                "injury_prone": sum(bool(r["injury_prone"]) for r in rows),
-                "median_cpu_seconds": float(np.median(cpu)) if cpu else None,
-                "median_iterations": float(np.median([r["iterations"] for r in rows])) if rows else None}
-        orders = []
-        if len(steps) >= 3:
-            h0, h1, h2 = steps[-3:]
-            for i in idx:
-                trio = [rec.get((h, i)) for h in (h0, h1, h2)]
-                if all(t is not None and t["status"] != "failed" for t in trio):
-                    p = [max(t["peak_acl_r"], t["peak_acl_l"]) for t in trio]
-                    d1, d2 = abs(p[0] - p[1]), abs(p[1] - p[2])
-                    if d2 > 0 and d1 > 0:
-                        orders.append(math.log2(d1 / d2))
-        m["observed_order"] = {"meshes_s": steps[-3:], "n": len(orders),
-                               "median": float(np.median(orders)) if orders else None,
-                               "q1": float(np.percentile(orders, 25)) if orders else None,
-                               "q3": float(np.percentile(orders, 75)) if orders else None}
-        first = None
-        for h in steps:
-            s = m["meshes"][f"{h * 1e3:g} ms"]
-            if h != finest and s["class_agreement_with_finest"] is not None \
-                    and s["class_agreement_with_finest"] >= 0.95 and s["peak_within_10pct_of_finest"] >= 0.90:
-                first = h
-                break
-        m["first_uniform_mesh_meeting_95pct_class_and_90pct_peak"] = first
-        out[mode] = m
-    main_mode = "per_mesh" if "per_mesh" in out else modes[0]
-    main = out[main_mode]["meshes"]
-    d = main.get(f"{default_step * 1e3:g} ms", {})
+    h_min = steps[-1]
+    per = {(r["step"], r["index"]): r for r in records.values() if r["mode"] == "per_mesh"}
+    graded = {r["index"]: r for r in records.values() if r["mode"] == "graded" and _ok(r)
+              and r.get("final_level", 0) >= 1}  # the 2.5 ms level solved
+    uniform_finest = {i: r for (h, i), r in per.items() if h == h_min and _ok(r)}
+    finest = dict(uniform_finest)
+    finest.update(graded)
+    out_v = {}
+    for label, mode, h in _variants(records):
+        v = compare(records, mode, h, finest, threshold)
+        v["vs_uniform_finest"] = {k: compare(records, mode, h, uniform_finest, threshold)[k]
+                                  for k in ("compared_with_finest", "class_agreement_with_finest",
+                                            "peak_within_10pct_of_finest")}
+        v["vs_graded"] = {k: compare(records, mode, h, graded, threshold)[k]
+                          for k in ("compared_with_finest", "class_agreement_with_finest",
+                                    "peak_within_10pct_of_finest")}
+        out_v[label] = v
+    orders = []
+    if len(steps) >= 3:
+        h0, h1, h2 = steps[-3:]
+        for i in sorted({i for (_, i) in per}):
+            trio = [per.get((h, i)) for h in (h0, h1, h2)]
+            if all(_ok(t) for t in trio):
+                p = [_peak(t) for t in trio]
+                d1, d2 = abs(p[0] - p[1]), abs(p[1] - p[2])
+                if d2 > 0 and d1 > 0:
+                    orders.append(math.log2(d1 / d2))
+    first = None
+    for h in steps:
+        v = out_v.get(f"{h * 1e3:g} ms")
+        if v and v["class_agreement_with_finest"] is not None and v["class_agreement_with_finest"] >= 0.95 \
+                and v["peak_within_10pct_of_finest"] >= 0.90:
+            first = h
+            break
+    default_label = f"adaptive ({default_step * 1e3:g} ms + impact levels)" if default_adaptive \
+        else f"{default_step * 1e3:g} ms"
+    d = out_v.get(default_label, {})
     return {
-        "finest_mesh_s": finest, "summary_mode": main_mode,
-        "class_agreement_with_finest": {k: v["class_agreement_with_finest"] for k, v in main.items()},
-        "peak_within_10pct_of_finest": {k: v["peak_within_10pct_of_finest"] for k, v in main.items()},
-        "default_mesh_s": default_step,
+        "finest": f"graded 2.5 ms impact window on {len(graded)} landings, uniform {h_min * 1e3:g} ms on the others",
+        "n_graded": len(graded), "n_uniform_finest": len(uniform_finest),
+        "class_agreement_with_finest": {k: v["class_agreement_with_finest"] for k, v in out_v.items()},
+        "peak_within_10pct_of_finest": {k: v["peak_within_10pct_of_finest"] for k, v in out_v.items()},
+        "default_mesh": default_label, "default_mesh_s": default_step,
         "default_mesh_class_agreement": d.get("class_agreement_with_finest"),
         "default_mesh_peak_within_10pct": d.get("peak_within_10pct_of_finest"),
-        "modes": out,
+        "observed_order": {"meshes_s": steps[-3:], "n": len(orders),
+                           "median": float(np.median(orders)) if orders else None,
+                           "q1": float(np.percentile(orders, 25)) if orders else None,
+                           "q3": float(np.percentile(orders, 75)) if orders else None},
+        "first_uniform_mesh_meeting_95pct_class_and_90pct_peak": first,
+        "variants": out_v,
     }
 
 
@@ -215,7 +305,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n", type=int, default=30)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--steps", type=float, nargs="+", default=[0.02, 0.01, 0.005])
-    ap.add_argument("--modes", nargs="+", default=["per_mesh", "common"], choices=["per_mesh", "common"])
+    ap.add_argument("--modes", nargs="+", default=["per_mesh", "graded", "adaptive"],
+                    choices=["per_mesh", "graded", "adaptive", "common"])
+    ap.add_argument("--graded-n", type=int, default=30, help="solve the graded finest mesh on landings i < this")
     ap.add_argument("--part", default="0/1", help="k/K: solve the landings i with i %% K == k")
     ap.add_argument("--report", action="store_true", help="only summarise the records")
     ap.add_argument("--records", default=str(REPO / "bench" / "results" / "mesh_convergence.jsonl"))
@@ -241,14 +333,29 @@ def main(argv: list[str] | None = None) -> int:
         refs = References(model, data, cfg["ocp"], steps, Path(a.workdir), log=lambda m: None)
         eps = draw_perturbations(a.seed, a.n, PAPER_SD)
         done = read_records(records_path)
-        todo = [(mode, h, i) for mode in a.modes for h in steps for i in range(a.n)
-                if i % K == k and _key(mode, h, i) not in done]
+        # landing-major order: each landing's meshes are finished together, so a run stopped
+        # part-way leaves whole rows of the convergence table
+        default = float(cfg["ocp"]["mesh_step"])
+        plan = {"per_mesh": steps, "common": steps, "graded": [GRADED_FINE], "adaptive": [default]}
+        todo = [(mode, h, i) for i in range(a.n) for mode in a.modes for h in plan[mode]
+                if i % K == k and _key(mode, h, i) not in done and not (mode == "graded" and i >= a.graded_n)]
         log(f"{len(todo)} solves to do ({len(done)} records already in {records_path.name})")
         problems: dict = {}
         for j, (mode, h, i) in enumerate(todo, 1):
             if (mode, h) not in problems:
-                ref = refs.own(h) if mode == "per_mesh" else refs.common(h)
-                problems[(mode, h)] = PerturbedProblem(model, ref, ref.settings, base=ref.base, log=lambda m: None)
+                if mode == "graded":  # the 10 ms study, each landing refined once to 2.5 ms on its window
+                    ref = refs.own(GRADED_COARSE)
+                    s = copy.deepcopy(ref.settings)
+                    s.refinement = dict(s.refinement or {}, enabled=True, fine_steps=[GRADED_FINE], tolerance=1e-12)
+                elif mode == "adaptive":  # the default study with the config's refinement
+                    ref = refs.own(h)
+                    s = copy.deepcopy(ref.settings)
+                    s.refinement = dict(cfg["ocp"].get("refinement") or {}, enabled=True)
+                else:
+                    ref = refs.own(h) if mode == "per_mesh" else refs.common(h)
+                    s = copy.deepcopy(ref.settings)
+                    s.refinement = {}
+                problems[(mode, h)] = PerturbedProblem(model, ref, s, base=ref.base, log=lambda m: None)
             r = solve_landing(problems[(mode, h)], eps[i], i, threshold)
             r.update({"mode": mode, "step": h, "index": i, "seed": a.seed, "eps_deg": [float(v) for v in eps[i]]})
             append_record(records_path, r)
@@ -256,11 +363,12 @@ def main(argv: list[str] | None = None) -> int:
                 f"{r['peak_acl_r']:.0f}/{r['peak_acl_l']:.0f} N, J2 {r['j2']:.4g}, {r['iterations']} it, "
                 f"{r['cpu_seconds']:.0f} s CPU")
     records = read_records(records_path)
-    summary = summarise(records, steps, a.modes, float(cfg["ocp"]["mesh_step"]), threshold)
+    summary = summarise(records, steps, a.modes, float(cfg["ocp"]["mesh_step"]), threshold,
+                        default_adaptive=bool((cfg["ocp"].get("refinement") or {}).get("enabled")))
     out = {"benchmark": "mesh_convergence", "config": a.config, "n": a.n, "seed": a.seed, "sd_deg": PAPER_SD,
            "steps_s": steps, "threshold_n": threshold, "records_file": records_path.name,
            "records": len(records), "versions": package_versions(),
-           "note": "finest mesh: the finest uniform step given; the graded 2.5 ms impact-window mesh is not built yet",
+           "graded_n": a.graded_n,
            **summary}
     save_json(out, a.out)
     print(json.dumps({k_: out[k_] for k_ in ("class_agreement_with_finest", "peak_within_10pct_of_finest",

@@ -39,6 +39,25 @@ def fake_result(index: int, n: int = 10, failed: bool = False, t0: float = 0.5, 
     return LandingResult(index, eps, rec)
 
 
+def fake_refined(index: int, n_fine: int = 17, converged: bool = True, **kw) -> LandingResult:
+    """fake_result(index) with a refinement whose last level lies on a finer mesh of ``n_fine``
+    intervals over the same horizon (peaks and J2 of that level differ from the study mesh's)."""
+    from skiacl.ocp.collocation import Mesh
+    from skiacl.ocp.refine import Level, Refinement
+    base = fake_result(index, **kw)
+    fine = fake_result(index, n=n_fine, h=base.record.t[-1] - base.record.t[0], seed=99, **kw).record
+    fine.t = base.record.t[0] + (base.record.t[-1] - base.record.t[0]) * np.arange(n_fine + 1) / n_fine
+    a0, a1 = base.record.analysis, fine.analysis
+    lv = [Level(0, 0.005, base.record.U.shape[1], "converged", 100, tuple(a0.peak_acl), tuple(a0.peak_time_after_igc),
+                base.record.objective, a0.touchdown, 1.0, 1.0),
+          Level(1, 0.0025, n_fine, "converged", 40, tuple(a1.peak_acl), tuple(a1.peak_time_after_igc),
+                fine.objective, a1.touchdown, 2.0, 2.0)]
+    err = tuple(abs(a - b) for a, b in zip(a1.peak_acl, a0.peak_acl))
+    base.refinement = Refinement(lv, fine, Mesh(float(fine.t[0]), np.diff(fine.t)), (1, 3), 1, converged, err,
+                                 abs(fine.objective - base.record.objective))
+    return base
+
+
 def random_landings(n: int = 200, seed: int = 1, n_failed: int = 7, n_acceptable: int = 11) -> pd.DataFrame:
     """A DataFrame shaped like store.read_landings output, with random peaks and postures."""
     rng = np.random.default_rng(seed)

@@ -14,7 +14,7 @@ from skiacl.ocp.settings import POSTURE
 from skiacl.study import store
 from skiacl.study.store import (StoreError, content_hash, merge_shards, read_landings, read_provenance,
                                 read_trajectory, write_shard)
-from study_fakes import NU, NX, fake_result
+from study_fakes import NU, NX, fake_refined, fake_result
 
 PROV = {"config": json.dumps({"n": 12, "seed": 7}, sort_keys=True, separators=(",", ":")),
         "config_hash": "abc123", "root_seed": 7, "skiacl_version": "0.1.0", "git_commit": "deadbeef",
@@ -37,8 +37,11 @@ def test_round_trip(tmp_path):
     expected_cols = (["index"] + [f"eps_{q}" for q in POSTURE] +
                      ["status", "return_status", "iterations", "objective", "max_violation", "bound_violation",
                       "touchdown", "peak_acl_r", "peak_acl_l", "peak_time_r", "peak_time_l"] +
-                     [f"igc_{q}" for q in POSTURE] + ["wall_seconds", "attempts"])
+                     [f"igc_{q}" for q in POSTURE] + ["wall_seconds", "attempts"] +
+                     ["mesh_levels", "mesh_converged", "peak_error_r", "peak_error_l", "objective_error",
+                      "study_mesh_peak_acl_r", "study_mesh_peak_acl_l", "study_mesh_objective"])
     assert list(df.columns) == expected_cols
+    assert (df["mesh_levels"] == 0).all() and not df["mesh_converged"].any() and df["peak_error_r"].isna().all()
     for r in res:
         row = df.loc[df["index"] == r.index].iloc[0]
         rec, an = r.record, r.record.analysis
@@ -241,3 +244,53 @@ def test_timing_keys_union_in_merge(tmp_path):
     with h5py.File(m, "r") as f:
         ft = f["timing/function_seconds"][()]
     assert np.isnan(ft[:2]).all() and np.isfinite(ft[2:]).all()
+
+
+def test_refined_landings_round_trip_and_merge(tmp_path):
+    """A refined landing reports its last level (peaks, J2, trajectories on its own mesh), keeps
+    the study mesh's peak and J2 beside them, and survives a merge of shards whose refined meshes
+    differ in size (padded to the largest, read back unpadded)."""
+    a = [fake_refined(0, n_fine=17), fake_result(1), fake_refined(2, n_fine=23, converged=False)]
+    b = [fake_refined(3, n_fine=31), fake_result(4, failed=True)]
+    pa = write_shard(tmp_path / "a.h5", a, dict(PROV, index_start=0, index_stop=3))
+    pb = write_shard(tmp_path / "b.h5", b, dict(PROV, index_start=3, index_stop=5))
+    merged = merge_shards([pb, pa], tmp_path / "m.h5")
+    for path, res in ((pa, a), (merged, a + b)):
+        df = read_landings(path).set_index("index")
+        for r in res:
+            row = df.loc[r.index]
+            if r.refinement is None:
+                assert row["mesh_levels"] == 0 and np.isnan(row["peak_error_r"])
+                assert read_trajectory(path, r.index)["mesh"] == "study"
+                continue
+            fin, rec = r.refinement.record, r.record
+            assert row["mesh_levels"] == 1 and bool(row["mesh_converged"]) == r.refinement.converged
+            np.testing.assert_array_equal(row[["peak_acl_r", "peak_acl_l"]].to_numpy(float), fin.analysis.peak_acl)
+            np.testing.assert_array_equal(row[["study_mesh_peak_acl_r", "study_mesh_peak_acl_l"]].to_numpy(float),
+                                          rec.analysis.peak_acl)
+            np.testing.assert_array_equal(row[["peak_error_r", "peak_error_l"]].to_numpy(float),
+                                          np.abs(fin.analysis.peak_acl - rec.analysis.peak_acl))
+            assert row["objective"] == fin.objective and row["study_mesh_objective"] == rec.objective
+            assert row["iterations"] == rec.iterations + 40
+            tr = read_trajectory(path, r.index)
+            assert tr["mesh"] == "refined"
+            np.testing.assert_array_equal(tr["t"], fin.t)
+            for k, v in (("X", fin.X), ("U", fin.U), ("acl", fin.analysis.acl),
+                         ("binding_force", fin.analysis.binding_force)):
+                np.testing.assert_array_equal(tr[k], v)
+    with h5py.File(merged, "r") as f:
+        assert f["refined/t"].shape == (5, 32)  # the largest refined mesh, 31 intervals
+
+
+def test_version_1_files_still_read(tmp_path):
+    """A file written before refinement existed (format version 1: no refinement datasets, no
+    /refined group) reads with mesh_levels 0 and NaN errors."""
+    p = write_shard(tmp_path / "v1.h5", results(0, 3), PROV)
+    with h5py.File(p, "r+") as f:
+        f.attrs["format_version"] = np.int64(1)
+        for k in store._REFINE:
+            del f["landings"][k]
+        del f["refined"]
+    df = read_landings(p)
+    assert (df["mesh_levels"] == 0).all() and df["peak_error_l"].isna().all()
+    assert read_trajectory(p, 1)["mesh"] == "study"

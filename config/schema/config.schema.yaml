@@ -254,6 +254,55 @@ properties:
               barrier, {mu_init: 1e-6, max_iter: 300} with steps down to 1/8, reached s = 1 on 1
               of 6 paper-config landings at 3.2x today's CPU; the warm-start options with two steps
               of 1/2 on 6 of 6 at 1.95x: docs/performance.md)
+      refinement:
+        description: >-
+          impact-adaptive mesh refinement of every OP_per landing (skiacl.ocp.refine): solved on
+          the study mesh (level 0), then on meshes that divide the study intervals inside a window
+          around the landing's own IGC into fine_steps (graded by halves on either side), each
+          warm-started from the level before (primal and dual), until the deciding peak ACL force
+          and J2 change by at most tolerance between two levels. The last change of the peak is the
+          landing's numerical error (its numerically_uncertain flag: the threshold within it)
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          enabled: {type: boolean, default: false, description: "refine every landing around its IGC"}
+          fine_steps:
+            description: >-
+              the window's step (s) of each refinement level, decreasing; each the study step
+              halved a whole number of times (checked when OP_per is built)
+            type: array
+            items: {type: number, exclusiveMinimum: 0}
+            minItems: 1
+            default: [0.005, 0.0025]
+          window:
+            description: >-
+              refined window [before, after] the landing's IGC on the study mesh (s), widened outward
+              to the study mesh's nodes. [estimate]: 40 ms before covers the IGC's shift between
+              meshes (up to one 20 ms interval, bench/results/mesh_convergence.json); 80 ms after
+              covers the ACL peak (10-30 ms after IGC, Heinrich et al. 2019) and the unsprung
+              foot-boot-ski deceleration (10-20 ms, shared/notes/mesh-refinement.md)
+            type: array
+            items: {type: number, minimum: 0}
+            minItems: 2
+            maxItems: 2
+            default: [0.04, 0.08]
+          tolerance:
+            description: "largest relative change of the deciding peak and of J2 between the last two levels (1)"
+            type: number
+            exclusiveMinimum: 0
+            default: 0.05
+          peak_floor:
+            description: >-
+              N: peak changes are relative to max(peak, peak_floor). [estimate]: 5 % of the 2000 N
+              threshold; a peak below it cannot approach the threshold within a 5 % change
+            type: number
+            minimum: 0
+            default: 100.0
+          warm_duals: {type: boolean, default: true,
+                       description: "warm-start each level with the level before's multipliers (else primal only)"}
+          cache_size: {type: integer, minimum: 1, default: 8,
+                       description: "refined transcriptions kept built per process (one per distinct window)"}
       derivatives:
         enum: [compiled, sx]
         default: compiled

@@ -175,7 +175,10 @@ def _summary_lines(res, stored: dict | None, stored_from: str | None) -> list[st
     import numpy as np
 
     from .ocp.settings import POSTURE
-    rec, an = res.record, res.record.analysis
+    import copy
+    rec = copy.copy(res.final)  # the last refinement level's solve when ocp.refinement is on
+    rec.iterations, rec.attempts, rec.status = res.iterations, res.record.attempts, res.record.status
+    an = rec.analysis
     out = [f"landing {res.index}: {rec.status} ({rec.return_status}), {rec.iterations} iterations, "
            f"{rec.wall_seconds:.1f} s; attempts {';'.join(rec.attempts) or '(none: the solver raised)'}",
            f"  objective {float(rec.objective)!r}, max dynamics residual {rec.max_violation:.3g}, "

@@ -441,9 +441,15 @@ def run_shard(out_h5: str | os.PathLike, reference_h5: str | os.PathLike, pertur
         rec = res.record
         if i in audited:  # the classification-stability audit: independent starts, in the attempts
             rec.attempts = list(rec.attempts) + auditor.solve(eps[k], index=i)
+        rf, fin = res.refinement, res.final
+        mesh_note = ""
+        if rf is not None:
+            mesh_note = (f" after {rf.final_level} refinement level(s), {res.iterations} iterations in all, "
+                         f"{'converged' if rf.converged else 'NOT converged'} within the tolerance, error "
+                         f"{rf.peak_error[0]:.0f}/{rf.peak_error[1]:.0f} N")
         log(f"landing {k + 1} of {n} (global index {i}): {rec.status} ({rec.return_status}), "
-            f"{rec.iterations} iterations, {rec.wall_seconds:.1f} s; peak ACL R {rec.analysis.peak_acl[0]:.0f} N, "
-            f"L {rec.analysis.peak_acl[1]:.0f} N; attempts {';'.join(rec.attempts)}")
+            f"{rec.iterations} iterations, {rec.wall_seconds:.1f} s; peak ACL R {fin.analysis.peak_acl[0]:.0f} N, "
+            f"L {fin.analysis.peak_acl[1]:.0f} N{mesh_note}; attempts {';'.join(rec.attempts)}")
         results.append(res)
     extra = {"kind_of_run": "OP_per shard", "root_seed": int(study["seed"]), "index_start": start,
              "index_stop": stop, "model_hash": cfg["model_hash"], "reference_sha256": sha256_file(reference_h5),
@@ -584,7 +590,7 @@ def run_classify(landings_h5: str | os.PathLike, reference_json: str | os.PathLi
     retried counts (retried: solved only after the homotopy fallback), every failed landing with
     its index, status, IPOPT return status and attempts (``failed_landings``), the reference's
     status, and which variant's solves were analysed)."""
-    from .study.classify import classify, summary
+    from .study.classify import classify, numerical_bounds, summary
     from .study.store import content_hash, read_landings
     df = read_landings(landings_h5)
     c = classify(df, threshold)
@@ -604,6 +610,8 @@ def run_classify(landings_h5: str | os.PathLike, reference_json: str | os.PathLi
               "synthetic_recording": bool(ref.get("synthetic_recording", False)),
               "landings_content_sha256": content_hash(landings_h5)})
     s.update(_audit_fields(df, threshold, confidence, log))
+    s.update(numerical_bounds(c, s.get("audit_class_differs_indices", []), confidence))
+    log(_numerical_line(s))
     tab = c.drop(columns=[k for k in _TIMING_COLUMNS if k in c])
     _write_csv(tab, out_csv)
     _write_json(out_json, s)
@@ -611,6 +619,16 @@ def run_classify(landings_h5: str | os.PathLike, reference_json: str | os.PathLi
         f"{s['n_failed']} failed, {s['n_retried']} retried; {s['n_injury_prone']} of {s['n_included']} included "
         f"injury prone (> {threshold:g} N)")
     return s
+
+
+def _numerical_line(s: Mapping) -> str:
+    """One log line: the injury-prone fraction with its sampling interval and numerical bounds."""
+    head = (f"injury prone {100 * s['fraction']:.1f} % ({100 * s['confidence']:.0f} % CI "
+            f"{100 * s['ci_low']:.1f}-{100 * s['ci_high']:.1f} %)")
+    src = "mesh refinement" if s["numerical_error_estimated"] else "no mesh-error estimate (ocp.refinement off)"
+    return (f"{head}; numerical bounds {100 * s['fraction_numerical_low']:.1f}-{100 * s['fraction_numerical_high']:.1f} % "
+            f"({s['n_numerically_uncertain']} landings within their numerical error of the threshold, "
+            f"{s['n_uncertain_from_audit']} more from the audit; {src})")
 
 
 def _audit_fields(df, threshold: float, confidence: float, log: Log) -> dict:
@@ -721,6 +739,15 @@ def run_fig_peak_histograms(classification_csv, summary_json, recording_json, ou
         for k in ("n_injury_prone", "fraction", "ci_low", "ci_high", "confidence"):
             numbers.pop(k, None)
     numbers["threshold"] = float(threshold)
+    if "fraction_numerical_low" in s and "fraction" in numbers:  # summaries written before 0.5.0 lack them
+        numbers.update(fraction_numerical_low=float(s["fraction_numerical_low"]),
+                       fraction_numerical_high=float(s["fraction_numerical_high"]),
+                       n_uncertain_total=int(s["n_numerically_uncertain"]) + int(s["n_uncertain_from_audit"]),
+                       n_uncertain_from_audit=int(s["n_uncertain_from_audit"]))
+        if s.get("numerical_error_estimated"):
+            numbers["n_numerically_uncertain"] = int(s["n_numerically_uncertain"])
+        else:
+            numbers["no_mesh_error"] = True
     _save(fig, out_pdf, caption_txt, caption("peak_histograms", synthetic, **numbers), dpi, log)
 
 

@@ -87,7 +87,9 @@ class Auditor:
         """The ``attempts`` entries of every start for one landing (eps in deg, POSTURE order)."""
         out = []
         for st in self.starts:
-            rec = self.problem(st).solve(np.asarray(eps_deg, float), index=index).record
+            res = self.problem(st).solve(np.asarray(eps_deg, float), index=index)
+            rec = copy.copy(res.final)  # with refinement: compared on its last level, like the landing
+            rec.iterations = res.iterations
             out.append(audit_entry(st, rec))
             self.log(f"audit of landing {index}, start {st}: {out[-1]}")
         return out

@@ -410,6 +410,20 @@ class LandingResult:
     index: int
     eps_deg: np.ndarray
     record: SolveRecord
+    refinement: object = None  # skiacl.ocp.refine.Refinement (ocp.refinement enabled), else None
+
+    @property
+    def final(self) -> SolveRecord:
+        """The solve the landing reports: the last successful refinement level's, else ``record``."""
+        rf = self.refinement
+        return rf.record if (rf is not None and rf.final_level > 0 and rf.record is not None) else self.record
+
+    @property
+    def iterations(self) -> int:
+        """Every IPOPT iteration of the landing: the study mesh's attempts and each refinement level."""
+        rf = self.refinement
+        extra = sum(max(0, int(lv.iterations)) for lv in rf.levels[1:]) if rf is not None else 0
+        return int(self.record.iterations) + int(extra)
 
 
 @dataclass
@@ -584,6 +598,11 @@ class PerturbedProblem:
             self.extra.append((tr, cold))
             log(f"OP_per: extra start {j + 1}: {what}")
         self.posture_idx = np.array([coordinate_of(model, n) for n in POSTURE])
+        self._spent = 0
+        # impact-adaptive refinement of every landing around its own IGC (skiacl.ocp.refine)
+        from .refine import RefinementSettings, Refiner
+        rs = RefinementSettings.from_dict(self.s.refinement)
+        self.refiner = Refiner(self, rs, log) if rs.enabled else None
         # continuation from OP_per(0) (skiacl.ocp.continuation): the corrector's solver and S
         self.ctr, self.sensitivity = None, None
         if self.s.continuation.get("enabled"):
@@ -679,6 +698,7 @@ class PerturbedProblem:
             lam = (self.base.lam_x, self.base.lam_g)
         sol = tr.solve(z0, lbx, ubx, lam_x0=None if lam is None else lam[0],
                        lam_g0=None if lam is None else lam[1])
+        self._spent += max(0, int(sol["stats"].get("iter_count", 0)))  # every attempt's iterations count
         attempts.append(f"{label}:{sol['stats'].get('return_status')}")
         return (_record(tr, sol, lbx, ubx, self.s.touchdown_threshold, attempts),
                 (sol["lam_x"], sol["lam_g"]))
@@ -709,8 +729,10 @@ class PerturbedProblem:
         solution with the remaining perturbation added as a fading ramp)."""
         eps_deg = np.asarray(eps_deg, dtype=float)
         eps = np.radians(eps_deg)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         attempts: list = []
+        lam0, refinement = None, None
+        self._spent = 0  # IPOPT iterations of this landing's solves on the study mesh (all attempts)
         try:
             rec, cont_iterations = None, 0
             if self.ctr is not None:  # the branch connected to OP_per(0); today's path if it is lost
@@ -722,7 +744,7 @@ class PerturbedProblem:
                 else:
                     attempts.append("fallback")
             if rec is None:
-                rec, _ = self._attempt(eps, *self.guess(eps), attempts, "warm_start")
+                rec, lam0 = self._attempt(eps, *self.guess(eps), attempts, "warm_start")
                 steps = int(self.s.homotopy_steps)
                 if not rec.ok and steps > 1:
                     X, U = (self.X_ref, self.U_ref) if self.base is None else (self.base.X, self.base.U)
@@ -735,11 +757,18 @@ class PerturbedProblem:
                             rec = rec_j
                             break
                         X, U, done = rec_j.X, rec_j.U, target
-                        rec = rec_j
-                if cont_iterations and rec.iterations >= 0:
-                    rec.iterations += cont_iterations  # every IPOPT iteration of the landing
+                        rec, lam0 = rec_j, lam
+            chosen = rec
             rec = self._best_of_starts(eps, rec, attempts)
+            # every IPOPT iteration of the landing: failed attempts (a warm start that ended
+            # infeasible before the homotopy, the extra starts) and the continuation's correctors
+            rec.iterations = int(self._spent + cont_iterations)
             rec.wall_seconds = time.perf_counter() - t0
+            if self.refiner is not None:  # impact-adaptive refinement (skiacl.ocp.refine)
+                refinement = self.refiner.refine(eps, rec, lam0 if rec is chosen else None,
+                                                 time.process_time() - c0, attempts)
+                rec.attempts = attempts
+                rec.wall_seconds = time.perf_counter() - t0
         except Exception as exc:  # a crash inside the solver is a failed landing, not a dead batch
             nan = np.full((self.model.nx, self.mesh.n + 1), np.nan)
             rec = SolveRecord("failed", f"exception: {type(exc).__name__}: {exc}", -1, np.nan, np.nan, np.nan,
@@ -751,4 +780,4 @@ class PerturbedProblem:
         if log:
             log(f"landing {index}: {rec.status} ({rec.return_status}), {rec.iterations} it, "
                 f"{rec.wall_seconds:.1f} s, peak ACL R {rec.analysis.peak_acl[0]:.0f} N L {rec.analysis.peak_acl[1]:.0f} N")
-        return LandingResult(index, eps_deg, rec)
+        return LandingResult(index, eps_deg, rec, refinement)

@@ -9,7 +9,8 @@ from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
 # settings that change how OP_per(eps) is solved but not the problem OP_per(0) (nor its solution)
-SOLVE_PATH_ONLY = ("per_guess", "warm_start_from", "homotopy_steps", "ipopt_warm", "extra_starts", "continuation")
+SOLVE_PATH_ONLY = ("per_guess", "warm_start_from", "homotopy_steps", "ipopt_warm", "extra_starts", "continuation",
+                   "refinement")
 
 POSTURE = ("trunk", "hip_r", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l")
 TRACKED = ("hip_x", "hip_y") + POSTURE
@@ -87,6 +88,7 @@ class OcpSettings:
     extra_starts: list = field(default_factory=list)
     continuation: dict = field(default_factory=_default_continuation)
     codegen: dict = field(default_factory=_default_codegen)
+    refinement: dict = field(default_factory=dict)  # skiacl.ocp.refine.RefinementSettings
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any] | None) -> "OcpSettings":
@@ -98,7 +100,7 @@ class OcpSettings:
             raise ValueError(f"ocp: unknown setting(s) {sorted(unknown)}; expected some of {sorted(known)}")
         s = cls()
         for k, v in d.items():
-            if k in ("sigma", "ipopt", "ipopt_warm", "codegen", "continuation"):
+            if k in ("sigma", "ipopt", "ipopt_warm", "codegen", "continuation", "refinement"):
                 merged = dict(getattr(s, k))
                 if k == "continuation" and "ipopt" in (v or {}):
                     v = dict(v, ipopt={**merged["ipopt"], **(v["ipopt"] or {})})

@@ -80,7 +80,7 @@ def audit_summary(records: Sequence[Mapping], confidence: float = 0.95) -> dict:
     """The audit's figures for ``summary.json`` (see the module docstring). Landings whose branch
     solution failed are counted (``audit_n_branch_failed``) but not compared."""
     from .classify import clopper_pearson
-    compared, differs, beaten, excess = 0, 0, 0, []
+    compared, differs, beaten, excess, differing = 0, 0, 0, [], []
     for rec in records:
         b = rec["branch"]
         if b["status"] not in OK:
@@ -91,12 +91,15 @@ def audit_summary(records: Sequence[Mapping], confidence: float = 0.95) -> dict:
         if best is not b and best["j2"] < b["j2"] * (1.0 - SAME_J2):
             beaten += 1
             excess.append(b["j2"] / best["j2"] - 1.0)
-            differs += int(best["injury_prone"] != b["injury_prone"])
+            if best["injury_prone"] != b["injury_prone"]:
+                differs += 1
+                differing.append(int(rec["index"]))
     frac, lo, hi = clopper_pearson(differs, compared, confidence)
     return {"audit_n": len(records), "audit_n_compared": compared,
             "audit_n_branch_failed": len(records) - compared,
             "audit_starts": sorted({s["start"] for r in records for s in r["starts"]}),
-            "audit_class_differs": differs, "audit_class_differs_fraction": frac,
+            "audit_class_differs": differs, "audit_class_differs_indices": differing,
+            "audit_class_differs_fraction": frac,
             "audit_class_differs_ci_low": lo, "audit_class_differs_ci_high": hi,
             "audit_class_agreement": (1.0 - frac) if compared else float("nan"),
             "audit_branch_not_lowest_j2": beaten,

@@ -12,7 +12,7 @@ from typing import Mapping
 import numpy as np
 import pandas as pd
 
-__all__ = ["OK_STATUS", "classify", "clopper_pearson", "summary", "sweep_table"]
+__all__ = ["OK_STATUS", "classify", "clopper_pearson", "numerical_bounds", "summary", "sweep_table"]
 
 OK_STATUS = ("converged", "acceptable")
 
@@ -26,7 +26,12 @@ def classify(df: pd.DataFrame, threshold: float = 2000.0) -> pd.DataFrame:
     - ``peak_leg`` (``"r"``/``"l"``, ``None`` if not included): the leg with the larger peak, ``"r"``
       on an exact tie;
     - ``injury_prone`` (bool): included and ``peak_acl_max > threshold`` (N); False for excluded
-      rows, so always filter by ``included`` before counting.
+      rows, so always filter by ``included`` before counting;
+    - ``peak_acl_error`` (N): the numerical error estimate of ``peak_acl_max`` (its last change
+      between mesh levels, ``ocp.refinement``; NaN without one);
+    - ``numerically_uncertain`` (bool): included, and the class could flip with each knee's peak
+      anywhere within its error (:func:`skiacl.ocp.refine.numerically_uncertain`), or, in a
+      refined study, the landing has no error estimate.
 
     Raises ``ValueError`` if an included landing has a non-finite peak (that would be a bug
     upstream, not a result).
@@ -47,7 +52,46 @@ def classify(df: pd.DataFrame, threshold: float = 2000.0) -> pd.DataFrame:
     out["peak_acl_max"] = peak
     out["peak_leg"] = pd.Series(np.where(included, np.where(r >= l, "r", "l"), None), index=out.index, dtype=object)
     out["injury_prone"] = included & (np.nan_to_num(peak, nan=-np.inf) > threshold)
+    # numerical error bars (ocp.refinement): each knee's peak +- its last change between mesh levels
+    refined = "mesh_levels" in out and bool((out["mesh_levels"].to_numpy() > 0).any())
+    if "peak_error_r" in out:
+        er, el = out["peak_error_r"].to_numpy(float), out["peak_error_l"].to_numpy(float)
+        lo, hi = np.maximum(r - er, l - el), np.maximum(r + er, l + el)
+        known = np.isfinite(er) & np.isfinite(el)
+        flip = known & (lo <= threshold) & (hi > threshold)
+        out["peak_acl_error"] = np.where(included & known, np.where(r >= l, er, el), np.nan)
+    else:
+        known = flip = np.zeros(len(out), bool)
+        out["peak_acl_error"] = np.nan
+    # in a refined study a landing without an error estimate (its refinement failed) is uncertain
+    out["numerically_uncertain"] = included & (flip | (refined & ~known))
     return out
+
+
+def numerical_bounds(c: pd.DataFrame, also_uncertain=(), confidence: float = 0.95) -> dict:
+    """The injury-prone fraction's numerical bounds: the landings whose class could flip within
+    their numerical error (``numerically_uncertain`` of :func:`classify`) and those in
+    ``also_uncertain`` (global indices, e.g. the audit's class disagreements) counted first all as
+    not injury prone (``fraction_numerical_low``), then all as injury prone (``_high``), with the
+    Clopper-Pearson interval of each bound. ``numerical_error_estimated`` is False when no landing
+    carries an error estimate (refinement off): then only ``also_uncertain`` widens the bounds."""
+    inc = c["included"].to_numpy(bool)
+    unc = c["numerically_uncertain"].to_numpy(bool) if "numerically_uncertain" in c else np.zeros(len(c), bool)
+    extra = c["index"].isin([int(i) for i in also_uncertain]).to_numpy(bool) if "index" in c else np.zeros(len(c), bool)
+    u = inc & (unc | extra)
+    prone = c["injury_prone"].to_numpy(bool) & inc
+    n = int(inc.sum())
+    k_lo, k_hi = int((prone & ~u).sum()), int((prone | u).sum())
+    f_lo, lo_lo, lo_hi = clopper_pearson(k_lo, n, confidence)
+    f_hi, hi_lo, hi_hi = clopper_pearson(k_hi, n, confidence)
+    est = bool(np.isfinite(c["peak_acl_error"].to_numpy(float)).any()) if "peak_acl_error" in c else False
+    return {"numerical_error_estimated": est, "n_numerically_uncertain": int((inc & unc).sum()),
+            "n_uncertain_from_audit": int((inc & extra & ~unc).sum()),
+            "numerically_uncertain_indices": [int(i) for i in c.loc[u, "index"]] if "index" in c else [],
+            "n_injury_prone_numerical_low": k_lo, "n_injury_prone_numerical_high": k_hi,
+            "fraction_numerical_low": f_lo, "fraction_numerical_high": f_hi,
+            "fraction_numerical_low_ci": [lo_lo, lo_hi], "fraction_numerical_high_ci": [hi_lo, hi_hi],
+            "median_peak_acl_error": float(np.nanmedian(c.loc[inc, "peak_acl_error"])) if est else float("nan")}
 
 
 def clopper_pearson(k: int, n: int, confidence: float = 0.95) -> tuple[float, float, float]:

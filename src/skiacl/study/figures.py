@@ -527,6 +527,16 @@ _CAPTIONS: dict = {
         ("{n_injury_prone} landings ({fraction_pct:.1f} %, {confidence_pct:.0f} % Clopper–Pearson interval "
          "{ci_low_pct:.1f}–{ci_high_pct:.1f} %) exceed it in at least one knee.",
          ("n_injury_prone", "fraction", "ci_low", "ci_high", "confidence")),
+        ("Numerical bounds of that fraction: {fraction_numerical_low_pct:.1f}–{fraction_numerical_high_pct:.1f} % "
+         "({n_uncertain_total} landings whose class could flip within their numerical error, counted first as not "
+         "injury prone, then as injury prone).", ("fraction_numerical_low", "fraction_numerical_high",
+                                                  "n_uncertain_total")),
+        ("Numerical error of each peak: its last change between impact-refined meshes (ocp.refinement); "
+         "{n_numerically_uncertain} landings lie within it of the threshold, {n_uncertain_from_audit} more differ "
+         "in class between solver starts (the audit).", ("n_numerically_uncertain", "n_uncertain_from_audit")),
+        ("The peaks carry no mesh-error estimate (ocp.refinement off): the numerical bounds hold only the "
+         "{n_uncertain_from_audit} landings whose class differs between solver starts (the audit).",
+         ("no_mesh_error", "n_uncertain_from_audit")),
     ],
     "posture_boxplots": [
         ("Figure 3a/b. Trunk orientation and hip, knee and ankle angles at initial ground contact of the leg "
@@ -608,7 +618,7 @@ def caption(kind: str, synthetic: bool, **numbers) -> str:
     if unknown:
         raise TypeError(f"caption({kind!r}): unknown number(s) {sorted(unknown)}; accepted {sorted(accepted)}")
     vals = dict(numbers)
-    for k in ("fraction", "ci_low", "ci_high", "confidence"):
+    for k in ("fraction", "ci_low", "ci_high", "confidence", "fraction_numerical_low", "fraction_numerical_high"):
         if k in vals:
             vals[f"{k}_pct"] = 100.0 * float(vals[k])
     for k in ("time_r", "time_l"):

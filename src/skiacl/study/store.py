@@ -1,7 +1,9 @@
 """HDF5 storage of perturbed landings: one file per shard, one merged file per study.
 
-Layout (format ``skiacl-landings``, version 1; ``n`` landings sorted by global index, ``N``
-collocation intervals, ``nx``/``nu`` states/controls of the model, 82/16 for the skier)::
+Layout (format ``skiacl-landings``, version 2; ``n`` landings sorted by global index, ``N``
+collocation intervals of the study mesh, ``M`` the most intervals of any landing's refined mesh,
+``nx``/``nu`` states/controls of the model, 82/16 for the skier; version 1 files, without the
+refinement datasets, are still read)::
 
     /                               root attributes (see below)
     /landings/                      one entry per landing, row k = k-th smallest index
@@ -18,12 +20,27 @@ collocation intervals, ``nx``/``nu`` states/controls of the model, 82/16 for the
         peak_time_after_igc   (n, 2)     float64  time of that peak after IGC, s, columns r, l
         igc_posture           (n, 7)     float64  posture at IGC, deg (paper convention), attr columns
         attempts              (n,)       str      solver attempts, joined with ";"
+        mesh_levels           (n,)       int64    refinement levels solved after the study mesh (0: none)
+        mesh_converged        (n,)       int64    1 if the last two levels agreed within the tolerance
+        peak_acl_error        (n, 2)     float64  numerical error estimate of peak_acl, N: its last
+                                                  change between levels (nan: not refined)
+        objective_error       (n,)       float64  the same for J2
+        study_mesh_peak_acl   (n, 2)     float64  peak ACL force on the study mesh (level 0), N
+        study_mesh_objective  (n,)       float64  J2 on the study mesh
+
+With refinement (``ocp.refinement``) ``peak_acl``, ``peak_time_after_igc``, ``igc_posture``,
+``touchdown`` and ``objective`` are the last successful level's, ``iterations`` counts every
+level's IPOPT iterations, and each level is an entry of ``attempts``.
     /trajectories/                  gzip (level 4) + shuffle + fletcher32, one chunk per landing
         t                     (N+1,)     float64  node times, s (the common mesh of all landings)
         X                     (n, nx, N+1)        states at the nodes (model units)
         U                     (n, nu, N)          controls (excitations, 0..1) per interval
         acl                   (n, 2, N)           ACL force, N, at interval midpoints, rows r, l
         binding_force         (n, 2, N+1)         normal force on the binding segment, N, rows r, l
+    /refined/                       the last level's solution on the landing's own mesh (NaN-padded)
+        nodes                 (n,)       int64    node count of that mesh (0: not refined)
+        t, X, U, acl, binding_force      as in /trajectories with M intervals, rows beyond
+                                         ``nodes`` NaN (only when some landing was refined)
     /timing/                        wall-clock data, NOT reproducible, kept apart on purpose
         wall_seconds          (n,)       float64  wall time of the landing's solve(s), s
         <key>                 (n,)       float64  each key of SolveRecord.timing (nan if absent)
@@ -74,7 +91,8 @@ __all__ = ["FORMAT", "FORMAT_VERSION", "StoreError", "write_shard", "read_landin
            "read_provenance", "merge_shards", "content_hash", "verify_content", "canonical_json", "software_versions"]
 
 FORMAT = "skiacl-landings"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+READABLE_VERSIONS = (1, 2)
 SIDES = ("r", "l")
 RESERVED = ("format", "format_version", "index_start", "index_stop", "n_landings", "created",
             "merged_from", "merged_differing", "content_sha256")
@@ -84,6 +102,10 @@ STR = h5py.string_dtype("utf-8")
 _SCALARS = {"iterations": ("int64", "1"), "objective": ("float64", "1"), "max_violation": ("float64", "1"),
             "bound_violation": ("float64", "1"), "touchdown": ("float64", "s")}
 _STRINGS = ("status", "return_status", "attempts")
+# refinement datasets of /landings (format version 2): name -> (trailing shape, dtype, units, fill)
+_REFINE = {"mesh_levels": ((), "int64", "1", 0), "mesh_converged": ((), "int64", "1", 0),
+           "peak_acl_error": ((2,), "float64", "N", np.nan), "objective_error": ((), "float64", "1", np.nan),
+           "study_mesh_peak_acl": ((2,), "float64", "N", np.nan), "study_mesh_objective": ((), "float64", "1", np.nan)}
 _TRAJ = {"X": "model state units (m, rad, m/s, rad/s, m, activation)", "U": "1 (excitation)",
          "acl": "N", "binding_force": "N"}
 
@@ -197,8 +219,32 @@ def _results_block(results: Sequence) -> tuple[np.ndarray, dict]:
         b[k] = np.empty((n,) + tuple(s))
     keys = sorted({k for r in results for k in (r.record.timing or {})})
     b["timing"] = {k: np.full(n, np.nan) for k in keys}
+    for k, (shape, dt, _, fill) in _REFINE.items():
+        b[k] = np.full((n,) + shape, fill, dtype=dt)
+    fins = [_final_record(r) for r in results]
+    M = max((f.X.shape[1] - 1 for f, r in zip(fins, results) if f is not r.record), default=0)
+    nx, nu = shapes["X"][0], shapes["U"][0]
+    b["refined"] = _empty_refined(n, M, nx, nu)
     for j, res in enumerate(results):
-        rec, an = res.record, res.record.analysis
+        rec, fin = res.record, fins[j]
+        an = fin.analysis
+        ref = res.refinement
+        b["study_mesh_peak_acl"][j] = np.asarray(rec.analysis.peak_acl, dtype=float)
+        b["study_mesh_objective"][j] = float(rec.objective)
+        if ref is not None:
+            b["mesh_levels"][j] = int(getattr(ref, "final_level", 0))
+            b["mesh_converged"][j] = int(bool(ref.converged))
+            b["peak_acl_error"][j] = np.asarray(ref.peak_error, dtype=float)
+            b["objective_error"][j] = float(ref.j2_error)
+        if fin is not rec:
+            m = fin.X.shape[1]
+            rb = b["refined"]
+            rb["nodes"][j] = m
+            rb["t"][j, :m] = fin.t
+            rb["X"][j, :, :m] = fin.X
+            rb["U"][j, :, :m - 1] = fin.U
+            rb["acl"][j, :, :m - 1] = an.acl
+            rb["binding_force"][j, :, :m] = an.binding_force
         if not np.array_equal(np.asarray(rec.t, dtype=float), t0):
             raise ValueError(f"landing {res.index}: its mesh differs from landing {results[0].index}'s; "
                              "all landings of a file must share one mesh")
@@ -211,8 +257,10 @@ def _results_block(results: Sequence) -> tuple[np.ndarray, dict]:
         b["return_status"].append(str(rec.return_status))
         b["attempts"].append(";".join(str(a) for a in (rec.attempts or [])))
         b["iterations"][j] = int(rec.iterations)
+        if ref is not None and len(ref.levels) > 1:  # every level's IPOPT iterations (LandingResult.iterations)
+            b["iterations"][j] = int(rec.iterations) + sum(max(0, int(lv.iterations)) for lv in ref.levels[1:])
         for k in ("objective", "max_violation", "bound_violation"):
-            b[k][j] = float(getattr(rec, k))
+            b[k][j] = float(getattr(fin, k))
         b["touchdown"][j] = float(an.touchdown)
         b["peak_acl"][j] = np.asarray(an.peak_acl, dtype=float)
         b["peak_time_after_igc"][j] = np.asarray(an.peak_time_after_igc, dtype=float)
@@ -220,7 +268,8 @@ def _results_block(results: Sequence) -> tuple[np.ndarray, dict]:
             b["igc_posture"][j] = [float(an.igc_posture[p]) for p in POSTURE]
         except KeyError as exc:
             raise ValueError(f"landing {res.index}: igc_posture lacks {exc}") from None
-        for k, arr in (("X", rec.X), ("U", rec.U), ("acl", an.acl), ("binding_force", an.binding_force)):
+        for k, arr in (("X", rec.X), ("U", rec.U), ("acl", rec.analysis.acl),
+                       ("binding_force", rec.analysis.binding_force)):  # the study mesh's solve
             a = np.asarray(arr, dtype=float)
             if a.shape != shapes[k]:
                 raise ValueError(f"landing {res.index}: {k} has shape {a.shape}, expected {shapes[k]}")
@@ -231,8 +280,39 @@ def _results_block(results: Sequence) -> tuple[np.ndarray, dict]:
     return t0, b
 
 
+def _final_record(res):
+    """The solve whose analysis a landing reports: its refinement's last successful level, else
+    the study-mesh solve."""
+    ref = getattr(res, "refinement", None)
+    if ref is not None and getattr(ref, "final_level", 0) > 0 and ref.record is not None:
+        return ref.record
+    return res.record
+
+
+def _empty_refined(n: int, M: int, nx: int, nu: int) -> dict:
+    """NaN-padded arrays of the /refined group for n landings of at most M intervals."""
+    return {"nodes": np.zeros(n, np.int64), "t": np.full((n, M + 1), np.nan), "X": np.full((n, nx, M + 1), np.nan),
+            "U": np.full((n, nu, M), np.nan), "acl": np.full((n, 2, M), np.nan),
+            "binding_force": np.full((n, 2, M + 1), np.nan), "M": M}
+
+
+def _pad_refined(rb: dict, M: int) -> dict:
+    """``rb`` (a /refined block) padded with NaN to M intervals."""
+    if rb["M"] == M:
+        return rb
+    n = rb["nodes"].size
+    nx, nu = rb["X"].shape[1], rb["U"].shape[1]
+    out = _empty_refined(n, M, nx, nu)
+    out["nodes"] = rb["nodes"].copy()
+    m = rb["M"]
+    if m > 0:
+        out["t"][:, :m + 1], out["X"][:, :, :m + 1], out["U"][:, :, :m] = rb["t"], rb["X"], rb["U"]
+        out["acl"][:, :, :m], out["binding_force"][:, :, :m + 1] = rb["acl"], rb["binding_force"]
+    return out
+
+
 def _create_layout(f: h5py.File, n: int, t: np.ndarray, shapes: Mapping[str, tuple], timing_keys: Sequence[str],
-                   attrs: Mapping[str, Any]) -> None:
+                   attrs: Mapping[str, Any], refined_intervals: int = 0) -> None:
     for k, v in attrs.items():
         f.attrs[k] = v
     g = f.create_group("landings", track_order=True)
@@ -249,6 +329,11 @@ def _create_layout(f: h5py.File, n: int, t: np.ndarray, shapes: Mapping[str, tup
         g.create_dataset(name, (n,), dtype=dt).attrs["units"] = units
     for name in _STRINGS:
         g.create_dataset(name, (n,), dtype=STR).attrs["units"] = "text"
+    for name, (shape, dt, units, _) in _REFINE.items():
+        ds = g.create_dataset(name, (n,) + shape, dtype=dt)
+        ds.attrs["units"] = units
+        if shape:
+            ds.attrs["columns"] = np.array(SIDES, dtype=STR)
     tg = f.create_group("trajectories", track_order=True)
     tg.create_dataset("t", data=np.asarray(t, dtype="float64")).attrs["units"] = "s"
     for name, units in _TRAJ.items():
@@ -258,6 +343,16 @@ def _create_layout(f: h5py.File, n: int, t: np.ndarray, shapes: Mapping[str, tup
         ds.attrs["units"] = units
         if name in ("acl", "binding_force"):
             ds.attrs["rows"] = np.array(SIDES, dtype=STR)
+    rg = f.create_group("refined", track_order=True)
+    rg.create_dataset("nodes", (n,), dtype="int64").attrs["units"] = "1"
+    M = int(refined_intervals)
+    if M > 0:
+        nx, nu = shapes["X"][0], shapes["U"][0]
+        for name, s, units in (("t", (M + 1,), "s"), ("X", (nx, M + 1), _TRAJ["X"]), ("U", (nu, M), _TRAJ["U"]),
+                               ("acl", (2, M), "N"), ("binding_force", (2, M + 1), "N")):
+            ds = rg.create_dataset(name, (n,) + s, dtype="float64", chunks=(1,) + s, compression="gzip",
+                                   compression_opts=4, shuffle=True, fletcher32=True)
+            ds.attrs["units"] = units
     mg = f.create_group("timing", track_order=True)
     mg.attrs["note"] = "wall-clock data: differs from run to run, excluded from content_hash"
     mg.create_dataset("wall_seconds", (n,), dtype="float64").attrs["units"] = "s"
@@ -274,7 +369,7 @@ def _write_block(f: h5py.File, offset: int, b: Mapping[str, Any]) -> None:
     n = len(b["index"])
     sl = slice(offset, offset + n)
     g = f["landings"]
-    for k in ("index", "eps", "igc_posture", "peak_acl", "peak_time_after_igc") + tuple(_SCALARS):
+    for k in ("index", "eps", "igc_posture", "peak_acl", "peak_time_after_igc") + tuple(_SCALARS) + tuple(_REFINE):
         g[k][sl] = b[k]
     for k in _STRINGS:
         g[k][sl] = np.array(list(b[k]), dtype=object)
@@ -282,6 +377,13 @@ def _write_block(f: h5py.File, offset: int, b: Mapping[str, Any]) -> None:
         ds = f["trajectories"][k]
         for j in range(n):
             ds[offset + j] = b[k][j]
+    rg = f["refined"]
+    rg["nodes"][sl] = b["refined"]["nodes"]
+    if "t" in rg:
+        rb = _pad_refined(b["refined"], rg["t"].shape[1] - 1)
+        for k in ("t", "X", "U", "acl", "binding_force"):
+            for j in range(n):
+                rg[k][offset + j] = rb[k][j]
     f["timing"]["wall_seconds"][sl] = b["wall_seconds"]
     for k, v in b["timing"].items():
         f["timing"][_timing_name(k)][sl] = v
@@ -337,7 +439,7 @@ def write_shard(path: str | os.PathLike, results: Iterable, provenance: Mapping[
     attrs = _root_attrs(provenance, start, stop, deterministic)
     with _atomic(path) as tmp:
         with _open(tmp, "w", track_order=True) as f:
-            _create_layout(f, len(res), t, shapes, list(block["timing"]), attrs)
+            _create_layout(f, len(res), t, shapes, list(block["timing"]), attrs, block["refined"]["M"])
             _write_block(f, 0, block)
     return Path(path)
 
@@ -346,8 +448,8 @@ def _check_format(f: h5py.File, path) -> None:
     if _py(f.attrs.get("format")) != FORMAT:
         raise StoreError(f"{path}: not a {FORMAT} file (format attribute {_py(f.attrs.get('format'))!r})")
     v = _py(f.attrs.get("format_version"))
-    if v != FORMAT_VERSION:
-        raise StoreError(f"{path}: format version {v}, this skiacl reads version {FORMAT_VERSION}")
+    if v not in READABLE_VERSIONS:
+        raise StoreError(f"{path}: format version {v}, this skiacl reads versions {list(READABLE_VERSIONS)}")
 
 
 @contextlib.contextmanager
@@ -383,6 +485,18 @@ def _read_block(f: h5py.File, sl: slice = slice(None)) -> dict:
         b[k] = [str(s) for s in g[k].asstr()[sl]]
     for k in _TRAJ:
         b[k] = f["trajectories"][k][sl]
+    n = b["index"].size
+    for k, (shape, dt, _, fill) in _REFINE.items():  # absent in format version 1
+        b[k] = g[k][sl] if k in g else np.full((n,) + shape, fill, dtype=dt)
+    rg = f["refined"] if "refined" in f else {}
+    M = rg["t"].shape[1] - 1 if "t" in rg else 0
+    rb = _empty_refined(n, M, b["X"].shape[1], b["U"].shape[1])
+    if "nodes" in rg:
+        rb["nodes"] = rg["nodes"][sl]
+    if M > 0:
+        for k in ("t", "X", "U", "acl", "binding_force"):
+            rb[k] = rg[k][sl]
+    b["refined"] = rb
     b["wall_seconds"] = f["timing"]["wall_seconds"][sl]
     b["timing"] = {k: f["timing"][k][sl] for k in f["timing"] if k != "wall_seconds"}
     return b
@@ -391,7 +505,10 @@ def _read_block(f: h5py.File, sl: slice = slice(None)) -> dict:
 def read_landings(path: str | os.PathLike) -> pd.DataFrame:
     """One row per landing: index, eps_<posture> (deg), status, return_status, iterations,
     objective, max_violation, bound_violation, touchdown (s), peak_acl_r, peak_acl_l (N),
-    peak_time_r, peak_time_l (s after IGC), igc_<posture> (deg), wall_seconds (s), attempts."""
+    peak_time_r, peak_time_l (s after IGC), igc_<posture> (deg), wall_seconds (s), attempts, and
+    the refinement's mesh_levels, mesh_converged (bool), peak_error_r, peak_error_l (N),
+    objective_error, study_mesh_peak_acl_r/_l (N) and study_mesh_objective (NaN / 0 / False in
+    version 1 files and without refinement)."""
     with _reading(path) as f:
         g = f["landings"]
         idx = g["index"][()]
@@ -413,34 +530,54 @@ def read_landings(path: str | os.PathLike) -> pd.DataFrame:
             cols[f"igc_{p}"] = igc[:, j]
         cols["wall_seconds"] = f["timing"]["wall_seconds"][()]
         cols["attempts"] = [str(s) for s in g["attempts"].asstr()[()]]
+        n = idx.size
+        ref = {k: (g[k][()] if k in g else np.full((n,) + shape, fill, dtype=dt))
+               for k, (shape, dt, _, fill) in _REFINE.items()}
+        cols["mesh_levels"] = ref["mesh_levels"].astype(np.int64)
+        cols["mesh_converged"] = ref["mesh_converged"].astype(bool)
+        for j, s in enumerate(SIDES):
+            cols[f"peak_error_{s}"] = ref["peak_acl_error"][:, j]
+        cols["objective_error"] = ref["objective_error"]
+        for j, s in enumerate(SIDES):
+            cols[f"study_mesh_peak_acl_{s}"] = ref["study_mesh_peak_acl"][:, j]
+        cols["study_mesh_objective"] = ref["study_mesh_objective"]
     return pd.DataFrame(cols)
 
 
 def read_trajectory(path: str | os.PathLike, index: int) -> dict:
     """Trajectories of landing ``index`` (global): ``index``, ``status``, ``eps`` (7,) deg,
     ``t`` (N+1,) s, ``X`` (nx, N+1), ``U`` (nu, N), ``acl`` (2, N) N at the interval midpoints,
-    ``binding_force`` (2, N+1) N. ``KeyError`` if the file does not hold that landing."""
+    ``binding_force`` (2, N+1) N, and ``mesh`` ("refined": the last refinement level's solution on
+    the landing's own mesh, the one its peaks come from; "study": the study mesh). ``KeyError``
+    if the file does not hold that landing."""
     out = None
     with _reading(path) as f:
         idx = f["landings/index"][()]
         k = int(np.searchsorted(idx, int(index)))
         if k < idx.size and idx[k] == int(index):
             out = {"index": int(index), "status": f["landings/status"].asstr()[k], "eps": f["landings/eps"][k],
-                   "t": f["trajectories/t"][()]}
+                   "t": f["trajectories/t"][()], "mesh": "study"}
             for name in _TRAJ:
                 out[name] = f["trajectories"][name][k]
+            m = int(f["refined/nodes"][k]) if "refined" in f else 0
+            if m > 0:
+                rg = f["refined"]
+                out.update(mesh="refined", t=rg["t"][k, :m], X=rg["X"][k, :, :m], U=rg["U"][k, :, :m - 1],
+                           acl=rg["acl"][k, :, :m - 1], binding_force=rg["binding_force"][k, :, :m])
     if out is None:
         raise KeyError(f"{path}: no landing with index {index} (holds {idx[0]}..{idx[-1]})")
     return out
 
 
-def content_hash(path: str | os.PathLike, groups: Sequence[str] = ("landings", "trajectories")) -> str:
+def content_hash(path: str | os.PathLike, groups: Sequence[str] = ("landings", "trajectories", "refined")) -> str:
     """sha256 (hex) of the scientific content of a store: every dataset of ``groups`` (name,
     dtype, shape, attributes, values) in name order. Root attributes and ``/timing`` are left out,
     so two runs of the same study agree exactly when their results are bitwise equal."""
     h = hashlib.sha256()
     with _reading(path) as f:
         for gname in groups:
+            if gname not in f:  # /refined: absent in format version 1
+                continue
             g = f[gname]
             for name in sorted(g):
                 ds = g[name]
@@ -505,6 +642,7 @@ def merge_shards(paths: Sequence[str | os.PathLike], out: str | os.PathLike, *,
             infos.append({"path": p, "attrs": attrs, "start": start, "stop": stop,
                           "t": f["trajectories/t"][()],
                           "shapes": {k: f["trajectories"][k].shape[1:] for k in _TRAJ},
+                          "refined_intervals": (f["refined/t"].shape[1] - 1) if "refined/t" in f else 0,
                           "timing": [k for k in f["timing"] if k != "wall_seconds"]})
     # provenance checks
     ref_hash = expected_config_hash if expected_config_hash is not None else infos[0]["attrs"].get("config_hash")
@@ -568,7 +706,8 @@ def merge_shards(paths: Sequence[str | os.PathLike], out: str | os.PathLike, *,
     timing_keys = sorted({k for i in infos for k in i["timing"]})
     with _atomic(out) as tmp:
         with _open(tmp, "w", track_order=True) as fo:
-            _create_layout(fo, hi - lo, ref["t"], ref["shapes"], timing_keys, attrs)
+            _create_layout(fo, hi - lo, ref["t"], ref["shapes"], timing_keys, attrs,
+                           max(i["refined_intervals"] for i in infos))
             for info in infos:
                 with _reading(info["path"]) as f:
                     b = _read_block(f)

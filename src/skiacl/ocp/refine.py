@@ -1,0 +1,316 @@
+"""Impact-adaptive mesh refinement of one OP_per landing, and its numerical error bar.
+
+The peak ACL force that classifies a landing is a transient 10-30 ms after initial ground contact
+(IGC); a uniform study mesh (20 ms) resolves it with one or two nodes. Each landing is therefore
+solved first on the study mesh (level 0), then again on meshes refined around *its own* IGC:
+
+- level l >= 1 keeps the study mesh outside a window [IGC0 - before, IGC0 + after] (IGC0 from
+  level 0, the window widened outward to the study mesh's nodes) and divides every study
+  interval inside it into equal steps of ``fine_steps[l - 1]``; the study interval on either side
+  is graded towards the window in halves (h/2, h/4, ..., fine, fine), so neighbouring steps
+  differ by at most a factor 2 (``impact_mesh``);
+- level l starts from level l-1's solution interpolated onto the new mesh, primal and dual
+  (``transfer``), with OP_per's warm-start IPOPT options;
+- refinement stops at the first level whose deciding peak (the larger knee's) and J2 both changed
+  by at most ``tolerance`` relative to the level before, or after the last of ``fine_steps``.
+
+The landing's numerical error estimate is the last change of its deciding peak between levels
+(``|P_L - P_{L-1}|``, the conservative error bar of shared/notes/mesh-refinement.md when the
+order of convergence is unknown); a landing whose threshold test could flip within that error is
+``numerically_uncertain`` (:func:`numerically_uncertain`).
+
+Everything depends only on the landing's own solves, so results do not depend on how the study
+is sharded. Units: seconds, newtons.
+"""
+from __future__ import annotations
+
+import math
+import time
+from collections import OrderedDict
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from .collocation import Mesh, Transcription, build_transcription
+
+Log = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class RefinementSettings:
+    """``ocp.refinement`` of the study config (units: s, N; ``tolerance`` relative)."""
+
+    enabled: bool = False
+    fine_steps: tuple = (0.005, 0.0025)
+    window: tuple = (0.04, 0.08)
+    tolerance: float = 0.05
+    peak_floor: float = 100.0
+    warm_duals: bool = True
+    cache_size: int = 8
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> "RefinementSettings":
+        """Settings from the (validated) ``ocp.refinement`` mapping; missing keys keep defaults."""
+        d = dict(d or {})
+        out = cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()})
+        if list(out.fine_steps) != sorted(out.fine_steps, reverse=True):
+            raise ValueError(f"ocp.refinement.fine_steps = {list(out.fine_steps)}: expected decreasing steps")
+        return out
+
+
+# ----------------------------------------------------------------------------- meshes
+def _halvings(h: float, fine: float) -> int:
+    """m with h / 2**m == fine (ValueError if ``fine`` is not ``h`` halved a whole number of times)."""
+    m = math.log2(h / fine)
+    if m < 1 - 1e-9 or abs(m - round(m)) > 1e-6:
+        raise ValueError(f"refinement step {fine * 1e3:g} ms is not the mesh step {h * 1e3:g} ms halved "
+                         f"a whole number (>= 1) of times")
+    return int(round(m))
+
+
+def window_nodes(coarse: Mesh, t_a: float, t_b: float) -> tuple[int, int]:
+    """Node indices (ka, kb) of ``coarse`` with nodes[ka] <= t_a and nodes[kb] >= t_b, the window
+    [t_a, t_b] widened outward to the mesh nodes and clipped to the horizon."""
+    t = coarse.nodes
+    ka = int(np.searchsorted(t, t_a + 1e-12, side="right") - 1)
+    kb = int(np.searchsorted(t, t_b - 1e-12, side="left"))
+    ka, kb = max(0, min(ka, coarse.n - 1)), min(coarse.n, max(kb, 1))
+    return ka, max(kb, ka + 1)
+
+
+def impact_mesh(coarse: Mesh, ka: int, kb: int, fine: float) -> Mesh:
+    """``coarse`` with its intervals ka..kb-1 divided into steps of ``fine`` seconds and the
+    interval on either side graded towards them (h/2, h/4, ..., fine, fine). Every node of
+    ``coarse`` is a node of the result; neighbouring steps differ by at most a factor 2."""
+    out = []
+    for k, h in enumerate(coarse.steps):
+        h = float(h)
+        if ka <= k < kb:
+            out += [h / 2 ** _halvings(h, fine)] * 2 ** _halvings(h, fine)
+        elif k in (ka - 1, kb):
+            m = _halvings(h, fine)
+            graded = [h / 2 ** j for j in range(1, m + 1)] + [h / 2 ** m]  # sums to h, coarse end first
+            out += graded if k == ka - 1 else graded[::-1]
+        else:
+            out.append(h)
+    return Mesh(coarse.t0, np.array(out))
+
+
+def max_intervals(coarse: Mesh, r: RefinementSettings) -> int:
+    """The most intervals any refined mesh of ``coarse`` can have under ``r`` (the size of the
+    store's padded arrays): the widest window the snapping allows, at the finest step."""
+    if not r.enabled or not r.fine_steps:
+        return coarse.n
+    h = float(np.max(coarse.steps))
+    width = int(math.ceil((r.window[0] + r.window[1]) / float(np.min(coarse.steps)) - 1e-9)) + 1
+    m = _halvings(h, min(r.fine_steps))
+    return coarse.n + min(width, coarse.n) * (2 ** m - 1) + 2 * m
+
+
+def level_window(coarse: Mesh, igc: float, r: RefinementSettings) -> tuple[int, int]:
+    """The refinement window (coarse node indices) of a landing whose level-0 IGC is ``igc`` (s)."""
+    return window_nodes(coarse, igc - float(r.window[0]), igc + float(r.window[1]))
+
+
+# ----------------------------------------------------------------------------- warm start transfer
+def _node_weights(mesh: Mesh) -> np.ndarray:
+    """Length (s) a node stands for: half of each adjacent interval."""
+    h = mesh.steps
+    return 0.5 * (np.concatenate([[0.0], h]) + np.concatenate([h, [0.0]]))
+
+
+def transfer(old: Mesh, new: Mesh, X: np.ndarray, U: np.ndarray, lam_x: np.ndarray | None = None,
+             lam_g: np.ndarray | None = None, nx: int | None = None, nu: int | None = None):
+    """Solution of ``old`` interpolated onto ``new`` (same horizon): states linearly at the new
+    nodes, excitations linearly between interval midpoints, and, when given, IPOPT's multipliers.
+
+    The dynamics rows are residuals I(x_mid, (x_{k+1} - x_k)/h, u) = 0 without a factor h, so
+    their multipliers approximate h_k times the costate: they are interpolated as densities
+    (lam / h) and multiplied by the new step. Bound multipliers of interior nodes and of the
+    excitations scale the same way with the node's or interval's length; those of the first and
+    last node (the boundary conditions) are copied. Returns (X, U, lam_x, lam_g) (multipliers None
+    when not given)."""
+    nx = X.shape[0] if nx is None else nx
+    nu = U.shape[0] if nu is None else nu
+    t_old, t_new = old.nodes, new.nodes
+    m_old, m_new = old.midpoints, new.midpoints
+    Xn = np.array([np.interp(t_new, t_old, row) for row in X])
+    Un = np.array([np.interp(m_new, m_old, row) for row in U])
+    if lam_x is None or lam_g is None:
+        return Xn, Un, None, None
+    N0, N1 = old.n, new.n
+    Lg = np.asarray(lam_g)[:nx * N0].reshape((nx, N0), order="F") / old.steps[None, :]
+    lam_g_new = (np.array([np.interp(m_new, m_old, row) for row in Lg]) * new.steps[None, :]).ravel(order="F")
+    extra = np.asarray(lam_g)[nx * N0:]  # rows after the dynamics (none in OP_per): copied
+    lx = np.asarray(lam_x)
+    Lx = lx[:nx * (N0 + 1)].reshape((nx, N0 + 1), order="F")
+    Lu = lx[nx * (N0 + 1):].reshape((nu, N0), order="F")
+    w_old, w_new = _node_weights(old), _node_weights(new)
+    dens = Lx[:, 1:-1] / w_old[None, 1:-1]
+    Lx_new = np.empty((nx, N1 + 1))
+    Lx_new[:, 0], Lx_new[:, -1] = Lx[:, 0], Lx[:, -1]
+    if N0 > 1:
+        Lx_new[:, 1:-1] = np.array([np.interp(t_new[1:-1], t_old[1:-1], row) for row in dens]) * w_new[None, 1:-1]
+    else:
+        Lx_new[:, 1:-1] = 0.0
+    Lu_new = np.array([np.interp(m_new, m_old, row) for row in Lu / old.steps[None, :]]) * new.steps[None, :]
+    return (Xn, Un, np.concatenate([Lx_new.ravel(order="F"), Lu_new.ravel(order="F")]),
+            np.concatenate([lam_g_new, extra]))
+
+
+# ----------------------------------------------------------------------------- convergence test
+def deciding_peak(peak_acl) -> float:
+    """The peak that classifies a landing: the larger knee's (N)."""
+    return float(np.max(np.asarray(peak_acl, float)))
+
+
+def relative_change(new: float, old: float, floor: float = 0.0) -> float:
+    """|new - old| / max(|new|, floor)."""
+    return abs(new - old) / max(abs(new), floor, 1e-300)
+
+
+def numerically_uncertain(peaks, errors, threshold: float) -> bool:
+    """True when the threshold test ``max(peaks) > threshold`` could flip with each knee's peak
+    anywhere in peak +- error (N): max(peak - error) <= threshold < max(peak + error). A NaN
+    peak or error (no estimate) counts as uncertain."""
+    p, e = np.asarray(peaks, float), np.asarray(errors, float)
+    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(e))):
+        return True
+    return bool(np.max(p - e) <= threshold < np.max(p + e))
+
+
+@dataclass
+class Level:
+    """One mesh level of a landing: its mesh, solve status and the quantities compared."""
+
+    level: int
+    fine_step: float  # s (the study step on level 0)
+    intervals: int
+    status: str
+    iterations: int
+    peak_acl: tuple  # N, (r, l)
+    peak_time_after_igc: tuple  # s
+    j2: float
+    touchdown: float  # s
+    cpu_seconds: float
+    wall_seconds: float
+    build_seconds: float = 0.0
+    peak_change: float = math.nan  # relative change of the deciding peak from the level before
+    j2_change: float = math.nan
+
+    def describe(self) -> str:
+        """One attempts entry: level, step, status, iterations, peaks, J2 and the changes."""
+        return (f"level{self.level}:{self.fine_step * 1e3:g}ms:{self.intervals}iv:{self.status}:it={self.iterations}"
+                f":peak={self.peak_acl[0]:.0f}/{self.peak_acl[1]:.0f}:J2={self.j2:.6g}"
+                f":dpeak={self.peak_change:.3g}:dJ2={self.j2_change:.3g}")
+
+
+@dataclass
+class Refinement:
+    """The outcome of a landing's refinement (``record`` is the last successful level's solve)."""
+
+    levels: list = field(default_factory=list)
+    record: object = None  # SolveRecord on the final mesh
+    mesh: Mesh | None = None
+    window: tuple = (0, 0)  # coarse node indices
+    final_level: int = 0  # the level whose solve is ``record`` (0: the study mesh)
+    converged: bool = False  # the last two levels agree within the tolerance
+    peak_error: tuple = (math.nan, math.nan)  # N per knee, |P_L - P_{L-1}|
+    j2_error: float = math.nan
+
+
+class Refiner:
+    """Refines OP_per landings of one :class:`~skiacl.ocp.problems.PerturbedProblem`: builds (and
+    keeps, up to ``cache_size``) one transcription per refined mesh, solves each level."""
+
+    def __init__(self, problem, r: RefinementSettings, log: Log = print):
+        self.p, self.r, self.log = problem, r, log
+        for h in r.fine_steps:  # fail at build time, not at the first landing
+            for hk in set(np.round(problem.mesh.steps, 12)):
+                _halvings(float(hk), float(h))
+        self._cache: OrderedDict = OrderedDict()
+
+    def transcription(self, mesh: Mesh) -> tuple[Transcription, float]:
+        """OP_per's transcription on ``mesh`` (from the cache when built before) and its build seconds."""
+        key = tuple(np.round(mesh.steps, 12))
+        if key in self._cache:
+            self._cache.move_to_end(key)
+            return self._cache[key], 0.0
+        p = self.p
+        from .problems import per_objective
+        tr = build_transcription(p.model, mesh, per_objective(p.model, p.s),
+                                 ipopt_options=p.s.ipopt_options(True, warm=self.r.warm_duals),
+                                 derivatives=p.s.derivatives, codegen=p.s.codegen, log=self.log)
+        self._cache[key] = tr
+        while len(self._cache) > max(1, int(self.r.cache_size)):
+            self._cache.popitem(last=False)
+        return tr, tr.build_seconds
+
+    def bounds(self, tr: Transcription, eps_rad: np.ndarray):
+        """Variable bounds of OP_per(eps) on ``tr``'s mesh: the study mesh's first and last node
+        bounds (the boundary conditions) with the interior guard bounds."""
+        xl0, xh0 = self.p.state_bounds(eps_rad)
+        n = tr.mesh.n
+        xl = np.repeat(xl0[:, 1:2], n + 1, axis=1)
+        xh = np.repeat(xh0[:, 1:2], n + 1, axis=1)
+        xl[:, 0], xh[:, 0], xl[:, -1], xh[:, -1] = xl0[:, 0], xh0[:, 0], xl0[:, -1], xh0[:, -1]
+        return tr.bounds(xl, xh)
+
+    def refine(self, eps_rad: np.ndarray, rec0, lam0: tuple | None, cpu0: float, attempts: list) -> Refinement:
+        """Refine the level-0 solve ``rec0`` (a SolveRecord on the study mesh, multipliers ``lam0``,
+        ``cpu0`` CPU seconds) of OP_per(eps). Never raises: a failed level ends the refinement
+        and is recorded; the last successful level's solve is kept."""
+        from .problems import _record
+        p, r = self.p, self.r
+        a0 = rec0.analysis
+        out = Refinement(record=rec0, mesh=p.mesh)
+        lev0 = Level(0, float(np.max(p.mesh.steps)), p.mesh.n, rec0.status, int(rec0.iterations),
+                     tuple(float(v) for v in a0.peak_acl), tuple(float(v) for v in a0.peak_time_after_igc),
+                     float(rec0.objective), float(a0.touchdown), float(cpu0), float(rec0.wall_seconds))
+        out.levels.append(lev0)
+        if not rec0.ok or not np.isfinite(a0.touchdown):
+            return out
+        ka, kb = level_window(p.mesh, float(a0.touchdown), r)
+        out.window = (ka, kb)
+        prev, prev_mesh, lam = rec0, p.mesh, lam0
+        for j, h in enumerate(r.fine_steps, start=1):
+            mesh = impact_mesh(p.mesh, ka, kb, float(h))
+            c0, w0 = time.process_time(), time.perf_counter()
+            tr, build = self.transcription(mesh)
+            X0, U0, lx, lg = transfer(prev_mesh, mesh, prev.X, prev.U,
+                                      *(lam if (lam is not None and r.warm_duals) else (None, None)),
+                                      nx=p.model.nx, nu=p.model.nu)
+            lbx, ubx = self.bounds(tr, eps_rad)
+            z0 = np.clip(tr.pack(X0, U0), lbx, ubx)
+            try:
+                sol = tr.solve(z0, lbx, ubx, lam_x0=lx, lam_g0=lg)
+                rec = _record(tr, sol, lbx, ubx, p.s.touchdown_threshold, attempts)
+                new_lam = (sol["lam_x"], sol["lam_g"])
+            except Exception as exc:  # recorded as a failed level, never raised
+                rec, new_lam = None, None
+                attempts.append(f"level{j}:exception:{type(exc).__name__}: {exc}")
+            cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+            if rec is None:
+                out.levels.append(Level(j, float(h), mesh.n, "failed", -1, (math.nan,) * 2, (math.nan,) * 2,
+                                        math.nan, math.nan, cpu, wall, build))
+                break
+            an = rec.analysis
+            lev = Level(j, float(h), mesh.n, rec.status, int(rec.iterations),
+                        tuple(float(v) for v in an.peak_acl), tuple(float(v) for v in an.peak_time_after_igc),
+                        float(rec.objective), float(an.touchdown), cpu, wall, build)
+            last = out.levels[-1]
+            lev.peak_change = relative_change(deciding_peak(lev.peak_acl), deciding_peak(last.peak_acl), r.peak_floor)
+            lev.j2_change = relative_change(lev.j2, last.j2)
+            out.levels.append(lev)
+            attempts.append(lev.describe())
+            if not rec.ok:
+                break
+            out.record, out.mesh, out.final_level = rec, mesh, j
+            out.peak_error = tuple(abs(a - b) for a, b in zip(lev.peak_acl, last.peak_acl))
+            out.j2_error = abs(lev.j2 - last.j2)
+            prev, prev_mesh, lam = rec, mesh, new_lam
+            if lev.peak_change <= r.tolerance and lev.j2_change <= r.tolerance:
+                out.converged = True
+                break
+        return out
