@@ -108,13 +108,26 @@ class References:
         return load_reference(path)
 
     def own(self, step: float):
-        """OP_ref and OP_per(0) solved on a uniform mesh of ``step`` s (the study on that mesh)."""
-        from skiacl.ocp import OcpSettings, solve_study_reference
+        """OP_ref and OP_per(0) solved on a uniform mesh of ``step`` s (the study on that mesh).
+        OP_ref is kept in ``ref_<step>ms.h5``; OP_per(0) in ``base_<step>ms_<hash>.h5``, hashed
+        with every setting OP_per(0) depends on, so a changed setting or default re-solves it."""
+        import hashlib
+
+        from skiacl.ocp import OcpSettings, solve_base, solve_study_reference
+        from skiacl.ocp.settings import SOLVE_PATH_ONLY
         key = ("per_mesh", step)
         if key not in self.cache:
             s = OcpSettings.from_dict(dict(self.ocp, mesh_step=float(step), mesh_fine_step=None))
-            self.cache[key] = self._solved(self.workdir / f"ref_{step * 1e3:g}ms.h5",
-                                           lambda: solve_study_reference(self.model, self.data, s, log=self.log))
+            ref = self._solved(self.workdir / f"ref_{step * 1e3:g}ms.h5",
+                               lambda: solve_study_reference(self.model, self.data, s, log=self.log))
+            tag = hashlib.sha256(json.dumps({k: v for k, v in s.__dict__.items() if k not in SOLVE_PATH_ONLY},
+                                            sort_keys=True, default=str).encode()).hexdigest()[:10]
+
+            def make():
+                ref.base = solve_base(self.model, ref, s, log=self.log)
+                ref.settings = s
+                return ref
+            self.cache[key] = self._solved(self.workdir / f"base_{step * 1e3:g}ms_{tag}.h5", make)
         return self.cache[key]
 
     def common(self, step: float):
@@ -337,8 +350,11 @@ def main(argv: list[str] | None = None) -> int:
         # part-way leaves whole rows of the convergence table
         default = float(cfg["ocp"]["mesh_step"])
         plan = {"per_mesh": steps, "common": steps, "graded": [GRADED_FINE], "adaptive": [default]}
-        todo = [(mode, h, i) for i in range(a.n) for mode in a.modes for h in plan[mode]
-                if i % K == k and _key(mode, h, i) not in done and not (mode == "graded" and i >= a.graded_n)]
+        # index -1 is OP_per(0) (no perturbation, part 0 only): item 4, the unperturbed landing
+        # through the same meshes and refinement
+        todo = [(mode, h, i) for i in range(-1, a.n) for mode in a.modes for h in plan[mode]
+                if (i % K == k if i >= 0 else k == 0) and _key(mode, h, i) not in done
+                and not (mode == "graded" and i >= a.graded_n)]
         log(f"{len(todo)} solves to do ({len(done)} records already in {records_path.name})")
         problems: dict = {}
         for j, (mode, h, i) in enumerate(todo, 1):
@@ -356,19 +372,27 @@ def main(argv: list[str] | None = None) -> int:
                     s = copy.deepcopy(ref.settings)
                     s.refinement = {}
                 problems[(mode, h)] = PerturbedProblem(model, ref, s, base=ref.base, log=lambda m: None)
-            r = solve_landing(problems[(mode, h)], eps[i], i, threshold)
-            r.update({"mode": mode, "step": h, "index": i, "seed": a.seed, "eps_deg": [float(v) for v in eps[i]]})
+            r = solve_landing(problems[(mode, h)], eps[i] if i >= 0 else np.zeros(7), i, threshold)
+            r.update({"mode": mode, "step": h, "index": i, "seed": a.seed,
+                      "eps_deg": [float(v) for v in (eps[i] if i >= 0 else np.zeros(7))]})
             append_record(records_path, r)
             log(f"[{j}/{len(todo)}] {mode} {h * 1e3:g} ms landing {i}: {r['status']}, peak "
                 f"{r['peak_acl_r']:.0f}/{r['peak_acl_l']:.0f} N, J2 {r['j2']:.4g}, {r['iterations']} it, "
                 f"{r['cpu_seconds']:.0f} s CPU")
     records = read_records(records_path)
+    base = {k_: r for k_, r in records.items() if r["index"] < 0}
+    records = {k_: r for k_, r in records.items() if r["index"] >= 0}
     summary = summarise(records, steps, a.modes, float(cfg["ocp"]["mesh_step"]), threshold,
                         default_adaptive=bool((cfg["ocp"].get("refinement") or {}).get("enabled")))
     out = {"benchmark": "mesh_convergence", "config": a.config, "n": a.n, "seed": a.seed, "sd_deg": PAPER_SD,
            "steps_s": steps, "threshold_n": threshold, "records_file": records_path.name,
            "records": len(records), "versions": package_versions(),
            "graded_n": a.graded_n,
+           "op_per_0": {f"{r['mode']} {r['step'] * 1e3:g} ms": {
+               k_: r.get(k_) for k_ in ("status", "peak_acl_r", "peak_acl_l", "peak_time_after_igc_r",
+                                        "peak_time_after_igc_l", "j2", "touchdown_s", "in_air_acl_max", "iterations",
+                                        "cpu_seconds", "final_level", "mesh_converged", "peak_error_r",
+                                        "peak_error_l", "levels")} for r in base.values()},
            **summary}
     save_json(out, a.out)
     print(json.dumps({k_: out[k_] for k_ in ("class_agreement_with_finest", "peak_within_10pct_of_finest",

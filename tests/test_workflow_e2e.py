@@ -176,7 +176,22 @@ def check_classification(tree: Path, variant: str, threshold: float) -> pd.DataF
     assert s["n_total"] == len(df) and s["n_included"] == int(ok.sum()) and s["n_failed"] == int((~ok).sum())
     assert s["n_injury_prone"] == int(prone.sum())
     assert s["n_converged"] == int((df["status"] == "converged").sum())
-    assert s["n_retried"] == int(sum(len(a.split(";")) > 1 for a in df["attempts"][ok]))  # solved after fallback
+    # solved after the fallback: a homotopy step (refinement levels are entries too, not retries)
+    assert s["n_retried"] == int(sum(any(x.startswith("homotopy") for x in a.split(";")) for a in df["attempts"][ok]))
+    # config/test.yaml refines every landing once (10 ms on its impact window): each included
+    # landing carries a numerical error bar, and the fraction's numerical bounds hold the flags
+    # (a landing whose refined solve failed keeps level 0, has no estimate and counts as uncertain)
+    err_r, err_l = df["peak_error_r"].to_numpy(), df["peak_error_l"].to_numpy()
+    known = np.isfinite(err_r) & np.isfinite(err_l)
+    assert set(df["mesh_levels"]) <= {0, 1}
+    np.testing.assert_array_equal(known[ok], (df["mesh_levels"] == 1).to_numpy()[ok])
+    lo = np.maximum(df["peak_acl_r"] - err_r, df["peak_acl_l"] - err_l).to_numpy()
+    hi = np.maximum(df["peak_acl_r"] + err_r, df["peak_acl_l"] + err_l).to_numpy()
+    unc = ok & ((known & (lo <= threshold) & (hi > threshold)) | ~known)
+    np.testing.assert_array_equal(c["numerically_uncertain"].to_numpy(bool), unc)
+    assert s["numerical_error_estimated"] and s["n_numerically_uncertain"] == int(unc.sum())
+    assert s["n_injury_prone_numerical_low"] == int((prone & ~unc).sum())
+    assert s["n_injury_prone_numerical_high"] == int((prone | unc).sum())
     if ok.any():
         from scipy.stats import binomtest
         ci = binomtest(int(prone.sum()), int(ok.sum())).proportion_ci(0.95, method="exact")

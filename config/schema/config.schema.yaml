@@ -150,7 +150,21 @@ properties:
                             description: "perturbation time t1 before the reference touchdown (s)"}
       fix_velocities_at_t1: {type: boolean, default: true}
       fix_ski_shape_at_t1: {type: boolean, default: true}
-      fix_muscle_states_at_t1: {type: boolean, default: false}
+      fix_muscle_states_at_t1: {type: boolean, default: false,
+                                description: "OP_per: fibre lengths and activations at t1 fixed to the reference's (unshifted)"}
+      match_muscle_states_at_t1:
+        type: boolean
+        default: true
+        description: >-
+          OP_per: the muscle states at t1 follow from the reference's instead of being free:
+          activations fixed to the reference's (activation cannot jump at t1), fibre lengths shifted
+          with the muscle-tendon lengths of the perturbed posture so that every tendon keeps the
+          reference's length and force (the perturbation is one of posture, not of muscle state).
+          Default true since 0.5.0: with free muscle states (false, 0.4.0) the solver started
+          muscles at full activation at t1, e.g. both vasti at 1.0 and 8 kN of quadriceps force in
+          the first interval, 2.6-4.1 kN of ACL force in the air (landing 1 of seed 1, 20 ms; 294 N
+          with matched states). fix_muscle_states_at_t1 (fixed to the reference's, unshifted) takes
+          precedence
       homotopy_steps: {type: integer, minimum: 1, default: 2,
                        description: "fallback: solve eps/K, 2eps/K, ..., eps when the warm start fails"}
       per_guess:

@@ -159,7 +159,8 @@ def shard_ranges(n: int, size: int) -> list[tuple[int, int]]:
 # skiacl.ocp.settings.same_base_problem). tests/test_ocp_continuation.py checks that these are
 # OcpSettings fields.
 OP_PER_ONLY = ("per_guess", "warm_start_from", "homotopy_steps", "ipopt_per", "ipopt_warm", "extra_starts",
-               "continuation", "fix_velocities_at_t1", "fix_ski_shape_at_t1", "fix_muscle_states_at_t1")
+               "continuation", "fix_velocities_at_t1", "fix_ski_shape_at_t1", "fix_muscle_states_at_t1",
+               "match_muscle_states_at_t1", "refinement")
 
 
 def reference_config(cfg: Mapping, model_hash: str, version: str) -> dict:

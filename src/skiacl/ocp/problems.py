@@ -624,6 +624,16 @@ class PerturbedProblem:
             fixed += list(range(m.nq, 2 * m.nq))
         if self.s.fix_muscle_states_at_t1:
             fixed += list(range(2 * m.nq, m.nx))
+        elif self.s.match_muscle_states_at_t1:
+            # the perturbation changes the posture at t1, not the muscles: activations as the
+            # reference's (activation cannot jump), fibre lengths shifted with the muscle-tendon
+            # lengths so that every tendon keeps the reference's length and force
+            q_ref = self.X_ref[:m.nq, 0]
+            lmt = self._lmt_one()
+            shift = np.array(lmt(x1[:m.nq])).ravel() - np.array(lmt(q_ref)).ravel()
+            rows = slice(2 * m.nq, 2 * m.nq + m.nmus)
+            x1[rows] = np.clip(x1[rows] + shift, lo[rows], hi[rows])
+            fixed += list(range(2 * m.nq, m.nx))
         fixed = np.array(sorted(set(fixed)))
         xl[fixed, 0] = xh[fixed, 0] = x1[fixed]
         xT = self.X_ref[:, -1]
@@ -676,6 +686,13 @@ class PerturbedProblem:
         rows = slice(2 * m.nq, 2 * m.nq + m.nmus)
         X[rows] = np.clip(X[rows] + shift, lo[rows, None], hi[rows, None])
         return X, U
+
+    def _lmt_one(self):
+        """Muscle-tendon lengths (m) of all muscles as a function of one posture q."""
+        if getattr(self, "_lmt1", None) is None:
+            q = ca.SX.sym("q", self.model.nq)
+            self._lmt1 = ca.Function("lmt1", [q], [ca.vertcat(*self.model.muscle_tendon_lengths(q))])
+        return self._lmt1
 
     def _lmt_function(self):
         """Muscle-tendon lengths (m) of all muscles as a function of q, mapped over the nodes."""

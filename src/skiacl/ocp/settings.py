@@ -74,6 +74,7 @@ class OcpSettings:
     fix_velocities_at_t1: bool = True
     fix_ski_shape_at_t1: bool = True
     fix_muscle_states_at_t1: bool = False
+    match_muscle_states_at_t1: bool = True
     homotopy_steps: int = 2
     per_guess: str = "kinematic"
     warm_start_from: str = "op_per_0"
