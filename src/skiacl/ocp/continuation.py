@@ -110,13 +110,24 @@ def kkt_sensitivity(tr: "Transcription", z: np.ndarray, lam_x: np.ndarray, lam_g
     return Sensitivity(dz, dlam_x, dlam_g, int(A.size), time.perf_counter() - t0)
 
 
-def posture_seed(problem: "PerturbedProblem") -> np.ndarray:
-    """d lbx / d eps = d ubx / d eps (n_var, 7): eps (rad) moves the fixed posture at t1, i.e. the
-    node-0 entries of the posture coordinates, by 1 / state_scale per radian."""
+def posture_seed(problem: "PerturbedProblem", h: float = 1e-3) -> np.ndarray:
+    """d lbx / d eps = d ubx / d eps (n_var, 7) in scaled variables, per radian: how eps moves
+    the fixed values of OP_per's boundary conditions. eps moves the posture at t1 and, with
+    ``match_muscle_states_at_t1``, the fibre lengths at t1 with the muscle-tendon lengths (linear
+    in q: the model's moment arms are constant), so central differences of
+    :meth:`PerturbedProblem.state_bounds` with step ``h`` rad are exact up to rounding (about
+    1e-13 relative). Entries whose bounds do not move (infinite or constant) are 0."""
     tr = problem.tr
-    seed = np.zeros((tr.n_var, len(problem.posture_idx)))
-    for j, i in enumerate(problem.posture_idx):
-        seed[i, j] = 1.0 / tr.scale[i]  # node 0's states are the first nx entries of z
+    k = len(problem.posture_idx)
+    seed = np.zeros((tr.n_var, k))
+    for j in range(k):
+        e = np.zeros(k)
+        e[j] = h
+        lp, _ = tr.bounds(*problem.state_bounds(e))
+        lm, _ = tr.bounds(*problem.state_bounds(-e))
+        with np.errstate(invalid="ignore"):
+            d = (lp - lm) / (2.0 * h)
+        seed[:, j] = np.where(np.isfinite(d), d, 0.0)
     return seed
 
 

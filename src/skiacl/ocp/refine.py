@@ -81,12 +81,15 @@ def window_nodes(coarse: Mesh, t_a: float, t_b: float) -> tuple[int, int]:
 
 def impact_mesh(coarse: Mesh, ka: int, kb: int, fine: float) -> Mesh:
     """``coarse`` with its intervals ka..kb-1 divided into steps of ``fine`` seconds and the
-    interval on either side graded towards them (h/2, h/4, ..., fine, fine). Every node of
-    ``coarse`` is a node of the result; neighbouring steps differ by at most a factor 2."""
+    interval on either side graded towards them (h/2, h/4, ..., fine, fine); intervals already
+    at most ``fine`` long are kept. Every node of ``coarse`` is a node of the result;
+    neighbouring steps differ by at most a factor 2 when ``coarse`` is uniform."""
     out = []
     for k, h in enumerate(coarse.steps):
         h = float(h)
-        if ka <= k < kb:
+        if h <= fine * (1 + 1e-9):  # already fine (a graded study mesh): kept
+            out.append(h)
+        elif ka <= k < kb:
             out += [h / 2 ** _halvings(h, fine)] * 2 ** _halvings(h, fine)
         elif k in (ka - 1, kb):
             m = _halvings(h, fine)
@@ -228,7 +231,8 @@ class Refiner:
         self.p, self.r, self.log = problem, r, log
         for h in r.fine_steps:  # fail at build time, not at the first landing
             for hk in set(np.round(problem.mesh.steps, 12)):
-                _halvings(float(hk), float(h))
+                if hk > h * (1 + 1e-9):
+                    _halvings(float(hk), float(h))
         self._cache: OrderedDict = OrderedDict()
 
     def transcription(self, mesh: Mesh) -> tuple[Transcription, float]:
