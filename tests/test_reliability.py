@@ -290,7 +290,7 @@ import skiacl.ocp
 from skiacl.study.store import read_provenance
 
 tree, eps, cap = sys.argv[1], json.loads(sys.argv[2]), int(sys.argv[3])
-shard = tree + "/results/base/shards/shard_1.h5"
+shard = tree + "/results/base/shards/shard_0.h5"
 cfg = json.loads(read_provenance(shard)["config"])  # the config the workflow solved this shard with
 start, stop = read_provenance(shard)["index_start"], read_provenance(shard)["index_stop"]
 
@@ -309,27 +309,30 @@ with pipeline.job_environment(tree + "/failed_shard.log") as log:
                        cfg, start=start, stop=stop, log=log)
 """
 
+BAD = 0  # the impossible landing the failure tests look at (shard 0 holds landings 0 and 1)
 RETRIED = "warm_start:Infeasible_Problem_Detected;homotopy_1/2:Solve_Succeeded;homotopy_2/2:Solve_Succeeded"
 
 
 @pytest.fixture(scope="module")
 def failed_study(tiny_study, tmp_path_factory) -> dict:
-    """The tiny study with shard 1 (landing 2) re-solved from an impossible perturbation (a real
-    OP_per solve by pipeline.run_shard, in its own process, iterations capped at CAP) and one
-    converged landing of shard 0 marked as solved only after the homotopy fallback (its
-    ``attempts`` edited and the shard's content checksum renewed: the tiny config has
-    homotopy_steps 1); then the merge and the analysis, and the report, through the CLI."""
+    """The tiny study with shard 0 (landings 0 and 1) re-solved from an impossible perturbation
+    (real OP_per solves by pipeline.run_shard, in their own process, iterations capped at CAP) and
+    the converged landing of shard 1 (landing 2) marked as solved only after the homotopy fallback
+    (its ``attempts`` edited and the shard's content checksum renewed: the tiny config has
+    homotopy_steps 1); then the merge and the analysis, and the report, through the CLI. (Shard 0
+    is the failed one because on the tiny config's short horizon its landings do not converge
+    with the muscle states at t1 matched to the reference, 0.5.0's default; landing 2 does.)"""
     tree = copy_study(tiny_study, tmp_path_factory.mktemp("failure") / "tree")
     r = subprocess.run([PY, "-c", FAILED_SHARD, str(tree), json.dumps(IMPOSSIBLE), str(CAP)], cwd=tree,
                        capture_output=True, text=True, timeout=600,
                        env={**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"})
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:] + (tree / "failed_shard.log").read_text()[-3000:]
-    solved = read_landings(tree / "results/base/shards/shard_1.h5").iloc[0]
-    assert solved["index"] == 2 and solved["status"] == "failed", solved
-    s0 = tree / "results/base/shards/shard_0.h5"
+    solved = read_landings(tree / "results/base/shards/shard_0.h5").iloc[0]
+    assert solved["index"] == BAD and solved["status"] == "failed", solved
+    s0 = tree / "results/base/shards/shard_1.h5"
     ok = read_landings(s0)
     ok = ok[ok["status"].isin(["converged", "acceptable"])]["index"].tolist()
-    assert ok, "the tiny config should converge at least one landing of shard 0"
+    assert ok, "the tiny config should converge landing 2 (shard 1)"
     with h5py.File(s0, "r+") as f:
         row = int(np.flatnonzero(f["landings/index"][()] == ok[0])[0])
         f["landings/attempts"][row] = RETRIED
@@ -350,21 +353,22 @@ def test_failed_landing_is_stored_with_status_and_reason(failed_study):
     tree = failed_study["tree"]
     df = read_landings(tree / "results/base/landings.h5")
     assert df["index"].tolist() == [0, 1, 2]
-    bad = df[df["index"] == 2].iloc[0]
+    bad = df[df["index"] == BAD].iloc[0]
     np.testing.assert_array_equal(bad.filter(like="eps_").to_numpy(float), IMPOSSIBLE)
     reason = failed_study["reason"]  # IPOPT's own (Maximum_Iterations_Exceeded after CAP iterations, so far)
     assert bad["status"] == "failed" and reason not in ("", "Solve_Succeeded", "Solved_To_Acceptable_Level")
     assert bad["return_status"] == reason and 0 < bad["iterations"] <= CAP
     assert bad["attempts"] == failed_study["attempts"] and bad["attempts"].startswith("warm_start:")
     c = pd.read_csv(tree / "results/base/classification.csv")
-    row = c[c["index"] == 2].iloc[0]
+    row = c[c["index"] == BAD].iloc[0]
     assert not row["included"] and not row["injury_prone"] and row["return_status"] == reason
 
 
 def expected_counts(df: pd.DataFrame) -> dict:
     """The counts of the summary, recomputed from the merged file."""
     ok = df["status"].isin(["converged", "acceptable"])
-    several = df["attempts"].str.count(";") >= 1
+    # solved only after the fallback: a homotopy step (refinement levels are entries, not retries)
+    several = df["attempts"].map(lambda a: any(x.startswith("homotopy") for x in str(a).split(";")))
     return {"n_total": len(df), "n_converged": int((df["status"] == "converged").sum()),
             "n_acceptable": int((df["status"] == "acceptable").sum()), "n_failed": int((~ok).sum()),
             "n_included": int(ok.sum()), "n_retried": int((ok & several).sum())}
@@ -386,8 +390,8 @@ def test_failure_and_retry_are_counted_in_summary_and_report(failed_study):
         failed = {d["index"]: d for d in s["failed_landings"]}
         assert sorted(failed) == df[~df["status"].isin(["converged", "acceptable"])]["index"].tolist()
         reason = failed_study["reason"]
-        assert failed[2] == {"index": 2, "status": "failed", "return_status": reason,
-                             "attempts": failed_study["attempts"]}
+        assert failed[BAD] == {"index": BAD, "status": "failed", "return_status": reason,
+                               "attempts": failed_study["attempts"]}
         if s["n_included"]:
             assert s["fraction"] == pytest.approx(s["n_injury_prone"] / s["n_included"])
         assert json.loads(report_item(html, f"results/{v}/summary.json")) == s
