@@ -9,6 +9,9 @@ ocp:
   reference_before_touchdown: 0.12
   reference_after_touchdown: 0.06
   homotopy_steps: 1
+  # OP_per(eps) from the warm start gives up after 300 iterations (the tiny study's landings that
+  # fail take 450-560 to be declared infeasible; its converged landing needs under 200): CI time
+  ipopt_warm: {max_iter: 300}
   # one impact-refinement level (10 ms on the window around each landing's IGC): exercises the
   # refined store, the numerical error bars and their shard invariance at little cost
   refinement: {enabled: true, fine_steps: [0.01]}

@@ -299,6 +299,7 @@ class Capped(skiacl.ocp.PerturbedProblem):
     # test-only hook: the impossible landing is given up after `cap` iterations (for CI time)
     def __init__(self, model, ref, s=None, log=print):
         s.ipopt_per = {**s.ipopt_per, "max_iter": cap}
+        s.ipopt_warm = {**s.ipopt_warm, "max_iter": cap}  # merged last (config/test.yaml sets it)
         super().__init__(model, ref, s, log)
 
 
