@@ -163,10 +163,8 @@ def solve_landing(prob, eps_deg: np.ndarray, index: int, threshold: float) -> di
     ref = prob.ref
     c0, w0 = time.process_time(), time.perf_counter()
     res = prob.solve(eps_deg, index=index)
-    r0 = res.record
-    rf = res.refinement
-    r = rf.record if (rf is not None and rf.final_level > 0) else r0
-    mesh = rf.mesh if (rf is not None and rf.final_level > 0) else prob.mesh
+    r0, rf, r = res.record, res.refinement, res.final
+    mesh = rf.mesh if r is not r0 else prob.mesh
     a = r.analysis
     ok = r.status != "failed"
     peaks = [float(v) for v in a.peak_acl] if ok else [math.nan, math.nan]
@@ -176,8 +174,7 @@ def solve_landing(prob, eps_deg: np.ndarray, index: int, threshold: float) -> di
                  "mesh_converged": bool(rf.converged), "peak_error_r": float(rf.peak_error[0]),
                  "peak_error_l": float(rf.peak_error[1]), "window_s": [float(prob.mesh.nodes[rf.window[0]]),
                                                                         float(prob.mesh.nodes[rf.window[1]])]}
-    iterations = int(r0.iterations) + (sum(max(0, lv.iterations) for lv in rf.levels[1:]) if rf else 0)
-    return {**extra, "status": r0.status if r is r0 else r.status, "iterations": iterations,
+    return {**extra, "status": r0.status if r is r0 else r.status, "iterations": res.iterations,
             "in_air_acl_max": in_air_acl(a, mesh) if ok else math.nan,
             "in_air_acl_max_study_mesh": in_air_acl(r0.analysis, prob.mesh) if r0.status != "failed" else math.nan,
             "cpu_seconds": time.process_time() - c0,

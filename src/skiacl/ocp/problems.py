@@ -697,9 +697,7 @@ class PerturbedProblem:
     def _lmt_function(self):
         """Muscle-tendon lengths (m) of all muscles as a function of q, mapped over the nodes."""
         if getattr(self, "_lmt", None) is None:
-            q = ca.SX.sym("q", self.model.nq)
-            f = ca.Function("lmt", [q], [ca.vertcat(*self.model.muscle_tendon_lengths(q))])
-            self._lmt = f.map(self.mesh.n + 1)
+            self._lmt = self._lmt_one().map(self.mesh.n + 1)
         return self._lmt
 
     def _attempt(self, eps_rad: np.ndarray, X0: np.ndarray, U0: np.ndarray, attempts: list,

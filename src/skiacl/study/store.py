@@ -221,7 +221,7 @@ def _results_block(results: Sequence) -> tuple[np.ndarray, dict]:
     b["timing"] = {k: np.full(n, np.nan) for k in keys}
     for k, (shape, dt, _, fill) in _REFINE.items():
         b[k] = np.full((n,) + shape, fill, dtype=dt)
-    fins = [_final_record(r) for r in results]
+    fins = [r.final for r in results]
     M = max((f.X.shape[1] - 1 for f, r in zip(fins, results) if f is not r.record), default=0)
     nx, nu = shapes["X"][0], shapes["U"][0]
     b["refined"] = _empty_refined(n, M, nx, nu)
@@ -256,9 +256,7 @@ def _results_block(results: Sequence) -> tuple[np.ndarray, dict]:
         b["status"].append(str(rec.status))
         b["return_status"].append(str(rec.return_status))
         b["attempts"].append(";".join(str(a) for a in (rec.attempts or [])))
-        b["iterations"][j] = int(rec.iterations)
-        if ref is not None and len(ref.levels) > 1:  # every level's IPOPT iterations (LandingResult.iterations)
-            b["iterations"][j] = int(rec.iterations) + sum(max(0, int(lv.iterations)) for lv in ref.levels[1:])
+        b["iterations"][j] = res.iterations  # every attempt's and every refinement level's
         for k in ("objective", "max_violation", "bound_violation"):
             b[k][j] = float(getattr(fin, k))
         b["touchdown"][j] = float(an.touchdown)
@@ -278,15 +276,6 @@ def _results_block(results: Sequence) -> tuple[np.ndarray, dict]:
         for k, v in (rec.timing or {}).items():
             b["timing"][k][j] = float(v)
     return t0, b
-
-
-def _final_record(res):
-    """The solve whose analysis a landing reports: its refinement's last successful level, else
-    the study-mesh solve."""
-    ref = getattr(res, "refinement", None)
-    if ref is not None and getattr(ref, "final_level", 0) > 0 and ref.record is not None:
-        return ref.record
-    return res.record
 
 
 def _empty_refined(n: int, M: int, nx: int, nu: int) -> dict:
