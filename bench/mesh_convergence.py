@@ -9,9 +9,9 @@ The same seeded perturbed landings (seed 1, the paper's SDs) are solved on unifo
   landing refined once, to 2.5 ms over its own impact window (``skiacl.ocp.refine``: the window
   around the 10 ms solution's IGC, graded by halves into the 10 ms mesh elsewhere); recorded
   under step 0.0025;
-- ``adaptive``: the study's default mesh (``ocp.mesh_step``, its own OP_ref) with the impact-adaptive
-  refinement of the config's ``ocp.refinement`` (enabled here), recorded under the default step
-  with every level;
+- ``adaptive``: a study mesh (``--adaptive-steps``, default the config's ``ocp.mesh_step`` and
+  10 ms; its own OP_ref) with the impact-adaptive refinement of the config's ``ocp.refinement``
+  (enabled here), recorded under the study mesh's step with every level;
 - ``common``: one OP_ref (the finest mesh's) resampled onto each mesh's OP_per horizon
   (``skiacl.ocp.problems.resample_reference``, with the step nearest the nominal one that
   divides the horizon; records carry it as ``step_actual_s``), OP_per(0) solved on each mesh, so
@@ -88,6 +88,15 @@ def append_record(path: Path, rec: dict) -> None:
         os.close(fd)
 
 
+def settings_tag(s) -> str:
+    """10 hex digits hashing every OcpSettings field OP_ref and OP_per(0) depend on."""
+    import hashlib
+
+    from skiacl.ocp.settings import SOLVE_PATH_ONLY
+    return hashlib.sha256(json.dumps({k: v for k, v in s.__dict__.items() if k not in SOLVE_PATH_ONLY},
+                                     sort_keys=True, default=str).encode()).hexdigest()[:10]
+
+
 class References:
     """The solved references of each mode and mesh, computed once and kept in ``workdir``."""
 
@@ -108,26 +117,16 @@ class References:
         return load_reference(path)
 
     def own(self, step: float):
-        """OP_ref and OP_per(0) solved on a uniform mesh of ``step`` s (the study on that mesh).
-        OP_ref is kept in ``ref_<step>ms.h5``; OP_per(0) in ``base_<step>ms_<hash>.h5``, hashed
-        with every setting OP_per(0) depends on, so a changed setting or default re-solves it."""
-        import hashlib
-
-        from skiacl.ocp import OcpSettings, solve_base, solve_study_reference
-        from skiacl.ocp.settings import SOLVE_PATH_ONLY
+        """OP_ref and OP_per(0) solved for a study on a uniform mesh of ``step`` s, as the study's
+        reference job solves them (``solve_study_reference``: OP_ref refined and t1 aligned as
+        configured, OP_per(0) from it), kept in ``ref_<step>ms_<hash>.h5``, hashed with every
+        setting OP_ref and OP_per(0) depend on, so a changed setting or default re-solves it."""
+        from skiacl.ocp import OcpSettings, solve_study_reference
         key = ("per_mesh", step)
         if key not in self.cache:
             s = OcpSettings.from_dict(dict(self.ocp, mesh_step=float(step), mesh_fine_step=None))
-            ref = self._solved(self.workdir / f"ref_{step * 1e3:g}ms.h5",
-                               lambda: solve_study_reference(self.model, self.data, s, log=self.log))
-            tag = hashlib.sha256(json.dumps({k: v for k, v in s.__dict__.items() if k not in SOLVE_PATH_ONLY},
-                                            sort_keys=True, default=str).encode()).hexdigest()[:10]
-
-            def make():
-                ref.base = solve_base(self.model, ref, s, log=self.log)
-                ref.settings = s
-                return ref
-            self.cache[key] = self._solved(self.workdir / f"base_{step * 1e3:g}ms_{tag}.h5", make)
+            self.cache[key] = self._solved(self.workdir / f"ref_{step * 1e3:g}ms_{settings_tag(s)}.h5",
+                                           lambda: solve_study_reference(self.model, self.data, s, log=self.log))
         return self.cache[key]
 
     def common(self, step: float):
@@ -318,6 +317,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--modes", nargs="+", default=["per_mesh", "graded", "adaptive"],
                     choices=["per_mesh", "graded", "adaptive", "common"])
     ap.add_argument("--graded-n", type=int, default=30, help="solve the graded finest mesh on landings i < this")
+    ap.add_argument("--common-n", type=int, default=30, help="solve the common-reference meshes on landings i < this")
+    ap.add_argument("--adaptive-steps", type=float, nargs="+", default=None,
+                    help="study meshes (s) the adaptive scheme starts from (default: the config's mesh_step and 10 ms)")
     ap.add_argument("--part", default="0/1", help="k/K: solve the landings i with i %% K == k")
     ap.add_argument("--report", action="store_true", help="only summarise the records")
     ap.add_argument("--records", default=str(REPO / "bench" / "results" / "mesh_convergence.jsonl"))
@@ -346,12 +348,13 @@ def main(argv: list[str] | None = None) -> int:
         # landing-major order: each landing's meshes are finished together, so a run stopped
         # part-way leaves whole rows of the convergence table
         default = float(cfg["ocp"]["mesh_step"])
-        plan = {"per_mesh": steps, "common": steps, "graded": [GRADED_FINE], "adaptive": [default]}
+        adaptive_steps = a.adaptive_steps or sorted({default, GRADED_COARSE}, reverse=True)
+        plan = {"per_mesh": steps, "common": steps, "graded": [GRADED_FINE], "adaptive": adaptive_steps}
         # index -1 is OP_per(0) (no perturbation, part 0 only): item 4, the unperturbed landing
         # through the same meshes and refinement
         todo = [(mode, h, i) for i in range(-1, a.n) for mode in a.modes for h in plan[mode]
                 if (i % K == k if i >= 0 else k == 0) and _key(mode, h, i) not in done
-                and not (mode == "graded" and i >= a.graded_n)]
+                and not (mode == "graded" and i >= a.graded_n) and not (mode == "common" and i >= a.common_n)]
         log(f"{len(todo)} solves to do ({len(done)} records already in {records_path.name})")
         problems: dict = {}
         for j, (mode, h, i) in enumerate(todo, 1):

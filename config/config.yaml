@@ -25,6 +25,11 @@ ocp:
   mesh_step: 0.02
   reference_before_touchdown: 0.12
   reference_after_touchdown: 0.4
+  # Impact-adaptive refinement (skiacl.ocp.refine): every landing, OP_ref and OP_per(0) solved on
+  # the 20 ms mesh, then again with 5 ms and 2.5 ms steps over [IGC - 40 ms, IGC + 80 ms] of their
+  # own IGC, until the deciding peak and J2 change by <= 5 %; the last change is the landing's
+  # numerical error bar. Its agreement with the finest meshes: bench/results/mesh_convergence.json.
+  refinement: {enabled: true}
 
 study:
   n: 24                 # perturbed landings

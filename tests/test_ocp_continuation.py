@@ -217,6 +217,8 @@ def test_op_per_only_keys_are_settings():
     from skiacl.pipeline import OP_PER_ONLY
     names = {f.name for f in dataclasses.fields(OcpSettings)}
     assert set(OP_PER_ONLY) <= names and set(SOLVE_PATH_ONLY) <= set(OP_PER_ONLY)
+    # the refinement refines OP_ref (whose refined states give OP_per its boundary conditions)
+    assert "refinement" not in OP_PER_ONLY and "refinement" not in SOLVE_PATH_ONLY
 
 
 def test_bad_continuation_settings_are_refused():

@@ -148,6 +148,22 @@ properties:
                             description: "binding-segment normal force defining touchdown (N)"}
       t1_before_touchdown: {type: number, exclusiveMinimum: 0, default: 0.1,
                             description: "perturbation time t1 before the reference touchdown (s)"}
+      t1_alignment:
+        enum: [mesh, nearest_node]
+        default: mesh
+        description: >-
+          how t1 becomes a study-mesh node: mesh = a node inserted into OP_ref's mesh (and OP_ref
+          solved again) at the reported OP_ref's touchdown - t1_before_touchdown;
+          nearest_node = the nearest node (up to half a step off). [estimate]: the paper defines t1 by
+          the touchdown, not by the mesh; nearest_node moved t1 by 10 ms between the 20 and 10 ms
+          meshes (bench/results/mesh_convergence.json)
+      t1_alignment_tolerance:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.001
+        description: >-
+          offset of t1 from its target (s) above which a node is inserted there. [estimate]:
+          1 ms, ten times the change of OP_ref's touchdown between the 10 and 5 ms meshes (0.1 ms)
       fix_velocities_at_t1: {type: boolean, default: true}
       fix_ski_shape_at_t1: {type: boolean, default: true}
       fix_muscle_states_at_t1: {type: boolean, default: false,
@@ -308,7 +324,7 @@ properties:
             default: 0.05
           peak_floor:
             description: >-
-              N: peak changes are relative to max(peak, peak_floor). [estimate]: 5 % of the 2000 N
+              N: each knee's peak change is relative to max(larger knee's peak, peak_floor). [estimate]: 5 % of the 2000 N
               threshold; a peak below it cannot approach the threshold within a 5 % change
             type: number
             minimum: 0
@@ -317,6 +333,15 @@ properties:
                        description: "warm-start each level with the level before's multipliers (else primal only)"}
           cache_size: {type: integer, minimum: 1, default: 8,
                        description: "refined transcriptions kept built per process (one per distinct window)"}
+          reference_window:
+            enum: [horizon, impact]
+            default: horizon
+            description: >-
+              what OP_ref's levels refine: horizon = every interval (OP_per's boundary conditions
+              come from OP_ref at t1, in the air, and at T, after the landing: outside any impact
+              window); impact = the window around OP_ref's touchdown only, as for a landing.
+              [estimate]: with impact, OP_ref refined from 20 and from 10 ms differed by 0.18 in a
+              muscle activation at t1 and by 2.5 deg in a joint angle at T
       derivatives:
         enum: [compiled, sx]
         default: compiled

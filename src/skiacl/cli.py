@@ -112,7 +112,7 @@ def cmd_solve_reference(args) -> int:
     ref = solve_study_reference(model, TrackingData.from_recording(rec), settings, log=_log)
     _log(f"touchdown {ref.touchdown:.4f} s, t1 {ref.t1:.4f} s; RMS tracking error "
          + ", ".join(f"{k} {v:.3g}" for k, v in ref.rms_error.items()))
-    pa = ref.record.analysis
+    pa = ref.final.analysis
     _log(f"peak ACL force R {pa.peak_acl[0]:.0f} N at {pa.peak_time_after_igc[0] * 1e3:.0f} ms after IGC, "
          f"L {pa.peak_acl[1]:.0f} N at {pa.peak_time_after_igc[1] * 1e3:.0f} ms")
     prov = provenance(cfg, extra={"recording": str(rec_path), "synthetic_recording": bool(rec.meta.get("synthetic"))})

@@ -157,10 +157,11 @@ def shard_ranges(n: int, size: int) -> list[tuple[int, int]]:
 # again). The reference's OP_per(0) is solved with their defaults; a shard whose settings define
 # another OP_per(0) (e.g. other ipopt_per or fix_* values) solves its own (PerturbedProblem checks
 # skiacl.ocp.settings.same_base_problem). tests/test_ocp_continuation.py checks that these are
-# OcpSettings fields.
+# OcpSettings fields. ``refinement`` is not among them: the reference job refines OP_ref with it,
+# and OP_per's boundary conditions come from the refined OP_ref (ReferenceSolution.study_states).
 OP_PER_ONLY = ("per_guess", "warm_start_from", "homotopy_steps", "ipopt_per", "ipopt_warm", "extra_starts",
                "continuation", "fix_velocities_at_t1", "fix_ski_shape_at_t1", "fix_muscle_states_at_t1",
-               "match_muscle_states_at_t1", "refinement")
+               "match_muscle_states_at_t1")
 
 
 def reference_config(cfg: Mapping, model_hash: str, version: str) -> dict:
@@ -296,9 +297,25 @@ def run_recording(out_json: str | os.PathLike, cfg: Mapping, log: Log = _stamp) 
     return summary
 
 
-def _unperturbed_figures(model, ref) -> dict:
+def refinement_summary(rf) -> dict:
+    """A refinement's outcome (:class:`skiacl.ocp.refine.Refinement`) as JSON: the study mesh's and
+    the final level's peaks (N per knee), the numerical error bar (the last level change), the
+    objective and its change, and every level."""
+    lv0, lvf = rf.levels[0], rf.levels[rf.final_level]
+    return {"final_level": int(rf.final_level), "converged": bool(rf.converged),
+            "study_mesh_peak_acl_n": {"r": lv0.peak_acl[0], "l": lv0.peak_acl[1]},
+            "peak_acl_n": {"r": lvf.peak_acl[0], "l": lvf.peak_acl[1]},
+            "peak_acl_error_n": {"r": float(rf.peak_error[0]), "l": float(rf.peak_error[1])},
+            "study_mesh_objective": lv0.j2, "objective": lvf.j2, "objective_error": float(rf.j2_error),
+            "touchdown_s": lvf.touchdown,
+            "levels": [{k: v for k, v in lv.__dict__.items()} for lv in rf.levels]}
+
+
+def _unperturbed_figures(model, ref, log: Log = _stamp) -> dict:
     """The reference's landing height from its own solution and OP_per(0)'s status, J2,
-    touchdown, landing height, IGC posture and peak ACL per knee (for reference.json)."""
+    touchdown, landing height, IGC posture and peak ACL per knee (for reference.json); with
+    ``ocp.refinement`` enabled, OP_per(0) refined like every landing (its peaks and J2 are then
+    the final level's, the study mesh's kept beside them)."""
     import numpy as np
 
     from .ocp.collocation import Mesh
@@ -317,6 +334,18 @@ def _unperturbed_figures(model, ref) -> dict:
                        "peak_acl_n": {"r": float(an.peak_acl[0]), "l": float(an.peak_acl[1])},
                        "peak_time_after_igc_s": {"r": float(an.peak_time_after_igc[0]),
                                                  "l": float(an.peak_time_after_igc[1])}}
+    from .ocp.refine import RefinementSettings
+    if RefinementSettings.from_dict(ref.settings.refinement).enabled:
+        from .ocp import PerturbedProblem
+        res = PerturbedProblem(model, ref, ref.settings, log=log).solve(np.zeros(7), index=-1)
+        if res.refinement is not None:
+            rs = refinement_summary(res.refinement)
+            out["op_per_0"]["refinement"] = rs
+            out["op_per_0"]["peak_acl_n"] = rs["peak_acl_n"]
+            out["op_per_0"]["j2"] = rs["objective"]
+            log(f"OP_per(0) refined: level {rs['final_level']}, peak ACL R {rs['peak_acl_n']['r']:.0f} N "
+                f"+- {rs['peak_acl_error_n']['r']:.0f}, L {rs['peak_acl_n']['l']:.0f} N "
+                f"+- {rs['peak_acl_error_n']['l']:.0f}, converged {rs['converged']}")
     return out
 
 
@@ -339,7 +368,7 @@ def run_reference(out_h5: str | os.PathLike, out_json: str | os.PathLike, record
     model = _model(cfg)
     ref = solve_study_reference(model, TrackingData.from_recording(rec), settings, log=log)
     r = ref.record
-    pa = r.analysis
+    pa = ref.final.analysis  # the refined OP_ref's peaks when ocp.refinement is enabled
     extra = {"kind_of_run": "OP_ref", "recording": str(cfg["recording"]["path"]),
              "recording_sha256": rec_summary["sha256"], "synthetic_recording": bool(rec_summary["synthetic"]),
              "model_hash": cfg["model_hash"], **dict(extra_provenance or {})}
@@ -353,7 +382,10 @@ def run_reference(out_h5: str | os.PathLike, out_json: str | os.PathLike, record
                "peak_time_after_igc_s": {"r": float(pa.peak_time_after_igc[0]), "l": float(pa.peak_time_after_igc[1])},
                "rms_tracking_error": ref.rms_error, "synthetic_recording": bool(rec_summary["synthetic"]),
                "landing_height_m": rec_summary.get("landing_height_m"), "config_hash": prov["config_hash"]}
-    summary.update(_unperturbed_figures(model, ref))
+    summary["t1_alignment"] = ref.t1_alignment
+    if ref.refinement is not None:
+        summary["refinement"] = refinement_summary(ref.refinement)
+    summary.update(_unperturbed_figures(model, ref, log=log))
     log(f"touchdown {ref.touchdown:.4f} s, t1 {ref.t1:.4f} s (node {ref.k1}); peak ACL R {pa.peak_acl[0]:.0f} N, "
         f"L {pa.peak_acl[1]:.0f} N; RMS tracking error " + ", ".join(f"{k} {v:.3g}" for k, v in ref.rms_error.items()))
     if not r.ok:
@@ -838,8 +870,8 @@ def reference_acl_figure(reference_h5, threshold: float, caption_note: str = "")
     from .ocp.io import load_reference
     from .study.figures import fig_reference_acl
     ref = load_reference(reference_h5)
-    a = ref.record.analysis
-    fig = fig_reference_acl(ref.record.t, a.acl, float(a.touchdown), float(threshold), caption_note=caption_note,
+    a = ref.final.analysis  # the refined solve when OP_ref was refined
+    fig = fig_reference_acl(ref.final.t, a.acl, float(a.touchdown), float(threshold), caption_note=caption_note,
                             peak_acl=a.peak_acl, peak_time_after_igc=a.peak_time_after_igc)
     return fig, a
 
@@ -857,6 +889,14 @@ def run_fig_reference_acl(reference_h5, reference_json, recording_json, out_pdf,
                        "threshold": float(threshold),
                        "landing_height": (s.get("landing_height_solution") or {}).get("landing_height_m"),
                        "recording_landing_height": s.get("landing_height_m")})
+    rf = s.get("refinement") or {}
+    if rf.get("final_level", 0) > 0:
+        lv = rf["levels"][rf["final_level"]]
+        numbers.update(_finite({"refined_step_ms": 1e3 * float(lv["fine_step"]), "refined_level": int(rf["final_level"]),
+                                "error_r": float(rf["peak_acl_error_n"]["r"]),
+                                "error_l": float(rf["peak_acl_error_n"]["l"])}))
+        if not rf.get("converged"):
+            numbers["not_converged"] = True
     if not all(k in numbers for k in ("peak_r", "time_r", "peak_l", "time_l")):
         for k in ("peak_r", "time_r", "peak_l", "time_l"):
             numbers.pop(k, None)
@@ -1015,7 +1055,8 @@ def run_fig_acl_decomposition(reference_h5, landings_h5, medoids_json, recording
     synthetic, note = _figure_context(recording_json)
     model = _model(cfg)
     ref = load_reference(reference_h5)
-    panels = [("OP_ref (tracking)", trajectory_terms(model, ref.record.t, ref.record.X), float(ref.touchdown))]
+    fr = ref.final  # the refined solve when OP_ref was refined
+    panels = [("OP_ref (tracking)", trajectory_terms(model, fr.t, fr.X), float(fr.analysis.touchdown))]
     if ref.base is not None:
         tb = ref.record.t[ref.k1:]
         from .ocp.problems import analyse

@@ -6,7 +6,10 @@ datasets ``t`` (N+1,), ``X`` (82, N+1), ``U`` (16, N), ``acl`` (2, N), ``binding
 posture and RMS tracking errors as JSON attributes, and (when the study warm-starts from it)
 group ``op_per_0``: OP_per(0)'s ``X``, ``U``, IPOPT multipliers ``lam_x``, ``lam_g``, its status and
 (subgroup ``sensitivity``) the solution's derivative with respect to eps, ``dz``, ``dlam_x``, ``dlam_g``
-(n_var or n_con x 7, per rad; :mod:`skiacl.ocp.continuation`).
+(n_var or n_con x 7, per rad; :mod:`skiacl.ocp.continuation`); with ``ocp.refinement`` enabled,
+group ``refined``: OP_ref's refinement levels (JSON attribute ``levels``), ``final_level``,
+``converged``, ``peak_error`` (N per knee), ``objective_error``, and the final level's ``t``, ``X``,
+``U``, ``acl``, ``binding_force``, ``mesh_steps``, status and peaks (what the study reports for OP_ref).
 """
 from __future__ import annotations
 
@@ -66,6 +69,7 @@ def save_reference(path: str | Path, ref: ReferenceSolution, provenance: dict | 
             f.attrs["touchdown"] = ref.touchdown
             f.attrs["t1"] = ref.t1
             f.attrs["k1"] = ref.k1
+            f.attrs["t1_alignment"] = _json(ref.t1_alignment)
             f.attrs["mesh_t0"] = ref.mesh.t0
             f.create_dataset("mesh_steps", data=ref.mesh.steps)
             f.attrs["rms_error"] = _json(ref.rms_error)
@@ -99,12 +103,58 @@ def save_reference(path: str | Path, ref: ReferenceSolution, provenance: dict | 
                     g.attrs["n_active"] = sens.n_active
                     g.attrs["seconds"] = sens.seconds
                     g.attrs["units"] = "scaled decision variables (and multipliers) per rad of eps"
+            if ref.refinement is not None:
+                _save_refinement(f.create_group("refined"), ref.refinement)
         _fsync(tmp)
         os.replace(tmp, path)
         _fsync(path.parent, directory=True)
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+def _save_refinement(g, rf) -> None:
+    """OP_ref's refinement (:func:`skiacl.ocp.refine.refine_reference`) into group ``g``: every
+    level (JSON), the convergence outcome and the final level's solve on its own mesh."""
+    g.attrs["levels"] = _json([dict(lv.__dict__) for lv in rf.levels])
+    g.attrs["final_level"] = int(rf.final_level)
+    g.attrs["converged"] = bool(rf.converged)
+    g.attrs["peak_error"] = np.asarray(rf.peak_error, float)
+    g.attrs["objective_error"] = float(rf.j2_error)
+    g.attrs["window"] = np.asarray(rf.window, int)
+    rec = rf.record
+    if rf.final_level > 0 and rec is not None:
+        g.attrs["mesh_t0"] = rf.mesh.t0
+        g.create_dataset("mesh_steps", data=rf.mesh.steps)
+        for k in ("status", "return_status", "iterations", "objective", "max_violation", "bound_violation",
+                  "wall_seconds"):
+            g.attrs[k] = getattr(rec, k)
+        g.attrs["timing"] = _json(rec.timing)
+        a = rec.analysis
+        g.attrs["touchdown"] = a.touchdown
+        g.attrs["igc_posture"] = _json(a.igc_posture)
+        g.attrs["peak_acl"] = a.peak_acl
+        g.attrs["peak_time_after_igc"] = a.peak_time_after_igc
+        for k, v in (("t", rec.t), ("X", rec.X), ("U", rec.U), ("acl", a.acl), ("binding_force", a.binding_force)):
+            g.create_dataset(k, data=v)
+
+
+def _load_refinement(g, coarse_rec: SolveRecord, coarse_mesh: Mesh):
+    from .refine import Level, Refinement
+    a = g.attrs
+    out = Refinement(levels=[Level(**lv) for lv in json.loads(a["levels"])], record=coarse_rec, mesh=coarse_mesh,
+                     window=tuple(int(v) for v in a["window"]), final_level=int(a["final_level"]),
+                     converged=bool(a["converged"]), peak_error=tuple(float(v) for v in a["peak_error"]),
+                     j2_error=float(a["objective_error"]))
+    if out.final_level > 0 and "X" in g:
+        an = Analysis(g["acl"][()], g["binding_force"][()], float(a["touchdown"]), json.loads(a["igc_posture"]),
+                      np.asarray(a["peak_acl"]), np.asarray(a["peak_time_after_igc"]))
+        out.record = SolveRecord(str(a["status"]), str(a["return_status"]), int(a["iterations"]),
+                                 float(a["objective"]), float(a["max_violation"]), float(a["bound_violation"]),
+                                 float(a["wall_seconds"]), json.loads(a["timing"]), g["t"][()], g["X"][()],
+                                 g["U"][()], an)
+        out.mesh = Mesh(float(a["mesh_t0"]), g["mesh_steps"][()])
+    return out
 
 
 def load_reference(path: str | Path) -> ReferenceSolution:
@@ -132,6 +182,8 @@ def load_reference(path: str | Path) -> ReferenceSolution:
                 g = b["sensitivity"]
                 base.sensitivity = Sensitivity(g["dz"][()], g["dlam_x"][()], g["dlam_g"][()],
                                                int(g.attrs["n_active"]), float(g.attrs["seconds"]))
+        refinement = _load_refinement(f["refined"], rec, mesh) if "refined" in f else None
         return ReferenceSolution(rec, mesh, float(a["touchdown"]), float(a["t1"]), int(a["k1"]),
                                  json.loads(a["rms_error"]), data, settings, float(a["build_seconds"]), base,
-                                 str(a.get("op_per_0_failure", "")))
+                                 str(a.get("op_per_0_failure", "")), refinement,
+                                 json.loads(a.get("t1_alignment", "{}")))

@@ -251,6 +251,32 @@ class ReferenceSolution:
     build_seconds: float
     base: "BaseSolution | None" = None  # OP_per(0), the warm start of every OP_per(eps)
     base_failure: str = ""  # why OP_per(0) could not be solved (then OP_per starts from the reference)
+    refinement: object = None  # skiacl.ocp.refine.Refinement of OP_ref (ocp.refinement enabled), else None
+    t1_alignment: dict = field(default_factory=dict)  # how t1 was placed (align_t1); {} when not aligned
+
+    @property
+    def final(self) -> SolveRecord:
+        """The OP_ref solve the study reports (peaks, figures): the last successful refinement
+        level's, else ``record``."""
+        rf = self.refinement
+        return rf.record if (rf is not None and rf.final_level > 0 and rf.record is not None) else self.record
+
+    def study_states(self) -> tuple[np.ndarray, np.ndarray]:
+        """(X, U) of OP_ref on the study mesh, the source of OP_per's boundary conditions (state
+        and muscle states at t1, posture at T) and of its reference guess: the final solve's
+        states at the study nodes (every study node is a node of a refined mesh, so they are
+        its values there) and its excitations interpolated at the study midpoints; without a
+        refinement, ``record``'s own. So a refined study's OP_per starts from the mesh-converged
+        reference, not from the coarse solve's errors (up to 0.5 of a 20 ms step in touchdown)."""
+        f = self.final
+        if f is self.record:
+            return self.record.X, self.record.U
+        t, tm = self.mesh.nodes, self.mesh.midpoints
+        k = np.clip(np.searchsorted(f.t, t - 1e-9), 0, f.t.size - 1)
+        if np.max(np.abs(f.t[k] - t)) > 1e-9:  # pragma: no cover - refined meshes keep the study nodes
+            raise ValueError("the refined OP_ref mesh lacks a study node")
+        fm = 0.5 * (f.t[:-1] + f.t[1:])
+        return f.X[:, k], np.array([np.interp(tm, fm, row) for row in f.U])
 
 
 def reference_mesh(data: TrackingData, s: OcpSettings) -> Mesh:
@@ -312,8 +338,12 @@ def landing_height(model: SkierModel, X: np.ndarray, t: np.ndarray, t_igc: float
             "landing_height_slope_normal_m": vn ** 2 / (2.0 * model.g * np.cos(model.slope))}
 
 
-def solve_reference(model: SkierModel, data: TrackingData, s: OcpSettings, log: Log = print) -> ReferenceSolution:
+def solve_reference(model: SkierModel, data: TrackingData, s: OcpSettings, log: Log = print,
+                    mesh: Mesh | None = None, start: tuple | None = None) -> ReferenceSolution:
     """Solve OP_ref by direct collocation and locate touchdown and t1 on the solution.
+
+    ``mesh`` replaces :func:`reference_mesh` (a refinement level) and ``start`` = (X, U) the
+    guess from the recording (the previous level's solution on this mesh).
 
     Boundary conditions at t0 (settings): the recorded hip position (the paper); with
     ``reference_initial_velocity: ballistic`` also the hip velocity of the recorded flight path
@@ -322,7 +352,7 @@ def solve_reference(model: SkierModel, data: TrackingData, s: OcpSettings, log: 
     first interval (lce' = 0, a' = 0: the muscles start in a steady state instead of a free
     transient that has no physical basis).
     """
-    mesh = reference_mesh(data, s)
+    mesh = reference_mesh(data, s) if mesh is None else mesh
     names = list(TRACKED)
     idx = [coordinate_of(model, n) for n in names]
     sig = np.array([s.sigma_of(n) for n in names])
@@ -345,6 +375,8 @@ def solve_reference(model: SkierModel, data: TrackingData, s: OcpSettings, log: 
                              derivatives=s.derivatives, codegen=s.codegen, log=log, equal_pairs=pairs)
     log(f"OP_ref: built in {tr.build_seconds:.1f} s ({tr.n_var} variables, {tr.n_con} constraints)")
     X0, U0 = guess_from_data(model, mesh, data, s.guess_cutoff_hz)
+    if start is not None:  # a refinement level: the previous level's solution; t0's fixed values below
+        X0[:, 1:], U0 = np.array(start[0], float)[:, 1:], np.array(start[1], float)
     lo, hi = default_bounds(model)
     xl = np.repeat(lo[:, None], mesh.n + 1, axis=1)
     xh = np.repeat(hi[:, None], mesh.n + 1, axis=1)
@@ -482,10 +514,87 @@ def solve_base(model: SkierModel, ref: ReferenceSolution, s: OcpSettings | None 
     return base
 
 
+def _place_t1(ref: ReferenceSolution, touchdown: float) -> tuple[int, float]:
+    """(k1, target): the study-mesh node nearest ``touchdown`` - t1_before_touchdown, and that target (s)."""
+    target = touchdown - ref.settings.t1_before_touchdown
+    if target < ref.mesh.t0 - 1e-9:
+        raise ValueError(f"t1 = touchdown {touchdown:.3f} s - {ref.settings.t1_before_touchdown} s lies before the "
+                         f"horizon start {ref.mesh.t0:.3f} s: the recording must start earlier")
+    return int(np.argmin(np.abs(ref.mesh.nodes - target))), float(target)
+
+
+def _refined(model: SkierModel, data: TrackingData, ref: ReferenceSolution, log: Log) -> ReferenceSolution:
+    """``ref`` with its refinement (``ocp.refinement`` enabled and OP_ref converged)."""
+    from .refine import RefinementSettings, refine_reference
+    r = RefinementSettings.from_dict(ref.settings.refinement)
+    if r.enabled and ref.record.ok:
+        ref.refinement = refine_reference(model, data, ref, r, log=log)
+    return ref
+
+
+def with_node(mesh: Mesh, t: float) -> Mesh:
+    """``mesh`` with a node at ``t`` (s): the interval holding it split in two."""
+    nodes = mesh.nodes
+    if np.min(np.abs(nodes - t)) < 1e-12:
+        return mesh
+    k = int(np.searchsorted(nodes, t) - 1)
+    if not 0 <= k < mesh.n:
+        raise ValueError(f"t = {t:.4f} s lies outside the mesh [{nodes[0]:.4f}, {nodes[-1]:.4f}] s")
+    steps = np.concatenate([mesh.steps[:k], [t - nodes[k], nodes[k + 1] - t], mesh.steps[k + 1:]])
+    return Mesh(mesh.t0, steps)
+
+
+def align_t1(model: SkierModel, data: TrackingData, ref: ReferenceSolution, log: Log = print,
+             max_solves: int = 3) -> ReferenceSolution:
+    """Place t1 ``t1_before_touchdown`` before OP_ref's touchdown, whatever the mesh step.
+
+    t1 must be a node of the study mesh (OP_per starts there). The touchdown that defines it is
+    the reported OP_ref's (the refined solve's with ``ocp.refinement``: a 20 ms mesh detects
+    touchdown up to a step early). With ``t1_alignment: nearest_node`` t1 is the nearest node, up
+    to half a step (10 ms at 20 ms) from its definition, so the perturbation time, and the flight
+    left to OP_per, move with the mesh. With ``mesh`` (default), when that offset exceeds
+    ``t1_alignment_tolerance`` a node is inserted into OP_ref's mesh at the target (the interval
+    holding it split in two; OP_per's first interval is then the part after t1, shorter than a
+    step) and OP_ref solved again there, warm-started from the last solution, and refined; the
+    node is moved until the offset is within the tolerance or ``max_solves`` extra solves were
+    spent. The horizon [t0, T] is the recording's, unchanged. ``t1_alignment`` records the
+    touchdowns, the target, t1, the offset left and the number of extra solves."""
+    s = ref.settings
+    td = float(ref.final.analysis.touchdown)
+    k1, target = _place_t1(ref, td)
+    base_mesh = reference_mesh(data, s)  # the node is inserted into this, wherever it was before
+    info = {"method": s.t1_alignment, "first_touchdown_s": td, "solves": 0}
+    while (s.t1_alignment == "mesh" and ref.record.ok and info["solves"] < max_solves
+           and abs(target - float(ref.mesh.nodes[k1])) > s.t1_alignment_tolerance):
+        mesh = with_node(base_mesh, target)
+        log(f"OP_ref: t1 would be {(float(ref.mesh.nodes[k1]) - target) * 1e3:+.2f} ms from touchdown {td:.4f} s - "
+            f"{s.t1_before_touchdown} s; solving again with a node at {target:.4f} s")
+        from .refine import transfer
+        X0, U0, _, _ = transfer(ref.mesh, mesh, ref.record.X, ref.record.U)
+        new = solve_reference(model, data, s, log=log, mesh=mesh, start=(X0, U0))
+        info["solves"] += 1
+        if not new.record.ok:
+            log(f"warning: OP_ref with the node at t1: {new.record.status}; t1 stays the nearest node")
+            break
+        ref = _refined(model, data, new, log)
+        td = float(ref.final.analysis.touchdown)
+        k1, target = _place_t1(ref, td)
+    ref.k1, ref.t1 = k1, float(ref.mesh.nodes[k1])
+    info.update(touchdown_s=td, target_s=target, t1_s=ref.t1, residual_s=ref.t1 - target,
+                first_step_s=float(ref.mesh.steps[k1]) if k1 < ref.mesh.n else None)
+    ref.t1_alignment = info
+    log(f"t1 {ref.t1:.4f} s: {info['residual_s'] * 1e3:+.2f} ms from touchdown {td:.4f} s - "
+        f"{s.t1_before_touchdown} s ({s.t1_alignment}, {info['solves']} extra OP_ref solves)")
+    return ref
+
+
 def solve_study_reference(model: SkierModel, data: TrackingData, s: OcpSettings, log: Log = print) -> ReferenceSolution:
-    """OP_ref, plus OP_per(0) as the study's warm start when ``warm_start_from`` is ``op_per_0``
-    and OP_ref converged (stored with the reference, so every shard starts from the same point)."""
-    ref = solve_reference(model, data, s, log=log)
+    """OP_ref (refined with ``ocp.refinement``, t1 placed by :func:`align_t1`), plus OP_per(0) as
+    the study's warm start when ``warm_start_from`` is ``op_per_0`` and OP_ref converged (stored
+    with the reference, so every shard starts from the same point)."""
+    ref = _refined(model, data, solve_reference(model, data, s, log=log), log)
+    if ref.record.ok:
+        ref = align_t1(model, data, ref, log)
     if s.warm_start_from == "op_per_0" and ref.record.ok:
         try:
             ref.base = solve_base(model, ref, s, log=log)
@@ -506,7 +615,7 @@ def resample_reference(ref: ReferenceSolution, step: float) -> ReferenceSolution
     if n < 2 or abs(n * step - (t_end - t1)) > 1e-9:
         raise ValueError(f"OP_per horizon {t_end - t1:.4f} s is not a whole number of {step} s steps")
     mesh = Mesh.uniform(t1, step, n)
-    old = ref.record
+    old = ref.final  # the refined solve when OP_ref was refined
     X = np.array([np.interp(mesh.nodes, old.t, row) for row in old.X])
     U = np.array([np.interp(mesh.midpoints, 0.5 * (old.t[:-1] + old.t[1:]), row) for row in old.U])
     rec = copy.copy(old)
@@ -563,8 +672,9 @@ class PerturbedProblem:
         self.s = s or ref.settings
         k1 = ref.k1
         self.mesh = ref.mesh.sub(k1)
-        self.X_ref = ref.record.X[:, k1:]
-        self.U_ref = ref.record.U[:, k1:]
+        X_study, U_study = ref.study_states()
+        self.X_ref = X_study[:, k1:]
+        self.U_ref = U_study[:, k1:]
         self.base = None
         warm = self.s.warm_start_from == "op_per_0"
         if warm:

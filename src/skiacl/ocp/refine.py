@@ -11,10 +11,11 @@ solved first on the study mesh (level 0), then again on meshes refined around *i
   differ by at most a factor 2 (``impact_mesh``);
 - level l starts from level l-1's solution interpolated onto the new mesh, primal and dual
   (``transfer``), with OP_per's warm-start IPOPT options;
-- refinement stops at the first level whose deciding peak (the larger knee's) and J2 both changed
-  by at most ``tolerance`` relative to the level before, or after the last of ``fine_steps``.
+- refinement stops at the first level whose knee peaks (each change relative to the larger
+  knee's peak, :func:`peaks_change`) and J2 both changed by at most ``tolerance`` from the level
+  before, or after the last of ``fine_steps``.
 
-The landing's numerical error estimate is the last change of its deciding peak between levels
+The landing's numerical error estimate is the last change of each knee's peak between levels
 (``|P_L - P_{L-1}|``, the conservative error bar of shared/notes/mesh-refinement.md when the
 order of convergence is unknown); a landing whose threshold test could flip within that error is
 ``numerically_uncertain`` (:func:`numerically_uncertain`).
@@ -48,6 +49,7 @@ class RefinementSettings:
     peak_floor: float = 100.0
     warm_duals: bool = True
     cache_size: int = 8
+    reference_window: str = "horizon"
 
     @classmethod
     def from_dict(cls, d: dict | None) -> "RefinementSettings":
@@ -79,20 +81,28 @@ def window_nodes(coarse: Mesh, t_a: float, t_b: float) -> tuple[int, int]:
     return ka, max(kb, ka + 1)
 
 
+def _divisions(h: float, fine: float) -> int:
+    """m >= 1, the fewest halvings of ``h`` that give a step of at most ``fine`` (exact for a
+    step that ``fine`` halves; the first OP_per interval, cut at t1, may be any length)."""
+    return max(1, int(math.ceil(math.log2(h / fine) - 1e-9)))
+
+
 def impact_mesh(coarse: Mesh, ka: int, kb: int, fine: float) -> Mesh:
-    """``coarse`` with its intervals ka..kb-1 divided into steps of ``fine`` seconds and the
-    interval on either side graded towards them (h/2, h/4, ..., fine, fine); intervals already
-    at most ``fine`` long are kept. Every node of ``coarse`` is a node of the result;
-    neighbouring steps differ by at most a factor 2 when ``coarse`` is uniform."""
+    """``coarse`` with its intervals ka..kb-1 divided into equal steps of ``fine`` seconds (at
+    most ``fine`` for an interval that ``fine`` does not halve) and the interval on either side
+    graded towards them (h/2, h/4, ..., h/2^m, h/2^m); intervals already at most ``fine`` long are
+    kept. Every node of ``coarse`` is a node of the result; neighbouring steps differ by at most
+    a factor 2 when ``coarse`` is uniform."""
     out = []
     for k, h in enumerate(coarse.steps):
         h = float(h)
-        if h <= fine * (1 + 1e-9):  # already fine (a graded study mesh): kept
+        if h <= fine * (1 + 1e-9):  # already fine (a graded study mesh, a short interval at t1): kept
             out.append(h)
         elif ka <= k < kb:
-            out += [h / 2 ** _halvings(h, fine)] * 2 ** _halvings(h, fine)
+            m = _divisions(h, fine)
+            out += [h / 2 ** m] * 2 ** m
         elif k in (ka - 1, kb):
-            m = _halvings(h, fine)
+            m = _divisions(h, fine)
             graded = [h / 2 ** j for j in range(1, m + 1)] + [h / 2 ** m]  # sums to h, coarse end first
             out += graded if k == ka - 1 else graded[::-1]
         else:
@@ -102,13 +112,13 @@ def impact_mesh(coarse: Mesh, ka: int, kb: int, fine: float) -> Mesh:
 
 def max_intervals(coarse: Mesh, r: RefinementSettings) -> int:
     """The most intervals any refined mesh of ``coarse`` can have under ``r`` (the size of the
-    store's padded arrays): the widest window the snapping allows, at the finest step."""
+    store's padded arrays): the largest of the finest level's meshes over every window the
+    snapping allows (every start node, the window's full width)."""
     if not r.enabled or not r.fine_steps:
         return coarse.n
-    h = float(np.max(coarse.steps))
-    width = int(math.ceil((r.window[0] + r.window[1]) / float(np.min(coarse.steps)) - 1e-9)) + 1
-    m = _halvings(h, min(r.fine_steps))
-    return coarse.n + min(width, coarse.n) * (2 ** m - 1) + 2 * m
+    t, fine = coarse.nodes, float(min(r.fine_steps))
+    width = float(r.window[0] + r.window[1])
+    return max(impact_mesh(coarse, *window_nodes(coarse, float(ta), float(ta) + width), fine).n for ta in t[:-1])
 
 
 def level_window(coarse: Mesh, igc: float, r: RefinementSettings) -> tuple[int, int]:
@@ -173,6 +183,15 @@ def relative_change(new: float, old: float, floor: float = 0.0) -> float:
     return abs(new - old) / max(abs(new), floor, 1e-300)
 
 
+def peaks_change(new, old, floor: float = 0.0) -> float:
+    """The largest change of a knee's peak between two levels relative to the new deciding peak
+    (the larger knee's), or to ``floor`` (N) when that is smaller: max_k |new_k - old_k| / max(max(new), floor).
+    Both knees count, so one knee's change cannot hide behind the other's (the deciding peak of
+    two levels may come from different knees); a knee far below the other does not dominate."""
+    n, o = np.asarray(new, float), np.asarray(old, float)
+    return float(np.max(np.abs(n - o)) / max(float(np.max(np.abs(n))), floor, 1e-300))
+
+
 def numerically_uncertain(peaks, errors, threshold: float) -> bool:
     """True when the threshold test ``max(peaks) > threshold`` could flip with each knee's peak
     anywhere in peak +- error (N): max(peak - error) <= threshold < max(peak + error). A NaN
@@ -199,7 +218,7 @@ class Level:
     cpu_seconds: float
     wall_seconds: float
     build_seconds: float = 0.0
-    peak_change: float = math.nan  # relative change of the deciding peak from the level before
+    peak_change: float = math.nan  # largest knee peak change from the level before (peaks_change)
     j2_change: float = math.nan
 
     def describe(self) -> str:
@@ -229,10 +248,9 @@ class Refiner:
 
     def __init__(self, problem, r: RefinementSettings, log: Log = print):
         self.p, self.r, self.log = problem, r, log
+        h_study = float(np.max(problem.mesh.steps))  # the study step (a first interval cut at t1 is shorter)
         for h in r.fine_steps:  # fail at build time, not at the first landing
-            for hk in set(np.round(problem.mesh.steps, 12)):
-                if hk > h * (1 + 1e-9):
-                    _halvings(float(hk), float(h))
+            _halvings(h_study, float(h))
         self._cache: OrderedDict = OrderedDict()
 
     def transcription(self, mesh: Mesh) -> tuple[Transcription, float]:
@@ -304,7 +322,7 @@ class Refiner:
                         tuple(float(v) for v in an.peak_acl), tuple(float(v) for v in an.peak_time_after_igc),
                         float(rec.objective), float(an.touchdown), cpu, wall, build)
             last = out.levels[-1]
-            lev.peak_change = relative_change(deciding_peak(lev.peak_acl), deciding_peak(last.peak_acl), r.peak_floor)
+            lev.peak_change = peaks_change(lev.peak_acl, last.peak_acl, r.peak_floor)
             lev.j2_change = relative_change(lev.j2, last.j2)
             out.levels.append(lev)
             attempts.append(lev.describe())
@@ -318,3 +336,57 @@ class Refiner:
                 out.converged = True
                 break
         return out
+
+
+def refine_reference(model, data, ref, r: RefinementSettings, log: Log = print) -> Refinement:
+    """OP_ref through the same levels and stop rule as an OP_per landing: each level refines the
+    study mesh and re-solves the tracking problem from the previous level's solution (primal
+    only: OP_ref's cold IPOPT options; one solve per study). With ``reference_window: horizon``
+    (default) every interval is refined: OP_per takes its boundary conditions from OP_ref at t1
+    (in the air) and T (after the landing), outside any impact window, so the whole reference
+    must converge; with ``impact`` only the window around the level-0 touchdown, as for OP_per. The compared cost is OP_ref's whole objective (J1 + J2). ``ref`` is the
+    solved :class:`~skiacl.ocp.problems.ReferenceSolution` on the study mesh (level 0). Never
+    raises: a failed level ends the refinement and is recorded."""
+    from .problems import solve_reference
+    rec0, a0 = ref.record, ref.record.analysis
+    out = Refinement(record=rec0, mesh=ref.mesh)
+    out.levels.append(Level(0, float(np.max(ref.mesh.steps)), ref.mesh.n, rec0.status, int(rec0.iterations),
+                            tuple(float(v) for v in a0.peak_acl), tuple(float(v) for v in a0.peak_time_after_igc),
+                            float(rec0.objective), float(a0.touchdown), math.nan, float(rec0.wall_seconds),
+                            float(ref.build_seconds)))
+    if not rec0.ok or not np.isfinite(ref.touchdown):
+        return out
+    ka, kb = (0, ref.mesh.n) if r.reference_window == "horizon" else level_window(ref.mesh, float(ref.touchdown), r)
+    out.window = (ka, kb)
+    prev, prev_mesh = rec0, ref.mesh
+    for j, h in enumerate(r.fine_steps, start=1):
+        mesh = impact_mesh(ref.mesh, ka, kb, float(h))
+        X0, U0, _, _ = transfer(prev_mesh, mesh, prev.X, prev.U)
+        c0, w0 = time.process_time(), time.perf_counter()
+        try:
+            sol = solve_reference(model, data, ref.settings, log=log, mesh=mesh, start=(X0, U0))
+            rec, build = sol.record, sol.build_seconds
+        except Exception as exc:  # no touchdown, a build failure: a failed level, never raised
+            log(f"OP_ref level {j}: {type(exc).__name__}: {exc}")
+            out.levels.append(Level(j, float(h), mesh.n, "failed", -1, (math.nan,) * 2, (math.nan,) * 2,
+                                    math.nan, math.nan, time.process_time() - c0, time.perf_counter() - w0))
+            break
+        an = rec.analysis
+        lev = Level(j, float(h), mesh.n, rec.status, int(rec.iterations), tuple(float(v) for v in an.peak_acl),
+                    tuple(float(v) for v in an.peak_time_after_igc), float(rec.objective), float(an.touchdown),
+                    time.process_time() - c0, time.perf_counter() - w0, float(build))
+        last = out.levels[-1]
+        lev.peak_change = peaks_change(lev.peak_acl, last.peak_acl, r.peak_floor)
+        lev.j2_change = relative_change(lev.j2, last.j2)
+        out.levels.append(lev)
+        log(f"OP_ref {lev.describe()}")
+        if not rec.ok:
+            break
+        out.record, out.mesh, out.final_level = rec, mesh, j
+        out.peak_error = tuple(abs(a - b) for a, b in zip(lev.peak_acl, last.peak_acl))
+        out.j2_error = abs(lev.j2 - last.j2)
+        prev, prev_mesh = rec, mesh
+        if lev.peak_change <= r.tolerance and lev.j2_change <= r.tolerance:
+            out.converged = True
+            break
+    return out

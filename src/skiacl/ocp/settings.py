@@ -9,8 +9,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
 # settings that change how OP_per(eps) is solved but not the problem OP_per(0) (nor its solution)
-SOLVE_PATH_ONLY = ("per_guess", "warm_start_from", "homotopy_steps", "ipopt_warm", "extra_starts", "continuation",
-                   "refinement")
+SOLVE_PATH_ONLY = ("per_guess", "warm_start_from", "homotopy_steps", "ipopt_warm", "extra_starts", "continuation")
 
 POSTURE = ("trunk", "hip_r", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l")
 TRACKED = ("hip_x", "hip_y") + POSTURE
@@ -71,6 +70,8 @@ class OcpSettings:
     w_mus: float = 1.0
     touchdown_threshold: float = 10.0
     t1_before_touchdown: float = 0.1
+    t1_alignment: str = "mesh"
+    t1_alignment_tolerance: float = 0.001
     fix_velocities_at_t1: bool = True
     fix_ski_shape_at_t1: bool = True
     fix_muscle_states_at_t1: bool = False

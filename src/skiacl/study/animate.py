@@ -93,8 +93,9 @@ def motion_from_reference(reference_h5: str | os.PathLike, which: str = "referen
 
     ref = load_reference(reference_h5)
     if which == "reference":
-        a = ref.record.analysis
-        return LandingMotion("reference landing (OP_ref)", ref.record.t, ref.record.X, a.acl, float(a.touchdown),
+        r = ref.final  # the refined solve when OP_ref was refined
+        a = r.analysis
+        return LandingMotion("reference landing (OP_ref)", r.t, r.X, a.acl, float(a.touchdown),
                              np.asarray(a.peak_acl, float), np.asarray(a.peak_time_after_igc, float))
     if which == "op_per_0":
         if ref.base is None:

@@ -92,7 +92,7 @@ def coherence(model, ref, threshold: float, recording_landing_height: float | No
     """OP_ref and OP_per(0) side by side (see the module docstring); ``ref`` is a
     :class:`skiacl.ocp.ReferenceSolution` with its ``base`` (OP_per(0)) when it was solved."""
     s = ref.settings
-    rec = ref.record
+    rec = ref.record  # the study mesh's (OP_per(0) lives on it; k1 indexes it)
     out = {"threshold_n": float(threshold),
            "recording": {"touchdown_s": float(ref.data.touchdown_estimate),
                          "landing_height_m": recording_landing_height,

@@ -162,8 +162,8 @@ def load_trajectory(kind: str, *, reference: str | os.PathLike | None = None,
     info = _config_of(reference)
     meta = {"source": str(reference), "source_sha256": sha256_file(reference), **info}
     if kind == "reference":
-        r = ref.record
-        return Trajectory("reference", kind, r.t, r.X, r.U, r.analysis.acl, float(ref.touchdown),
+        r = ref.final  # the refined solve when OP_ref was refined
+        return Trajectory("reference", kind, r.t, r.X, r.U, r.analysis.acl, float(r.analysis.touchdown),
                           {**meta, "status": r.status})
     if ref.base is None:
         why = ref.base_failure or "the study warm-starts from the reference (warm_start_from: reference)"

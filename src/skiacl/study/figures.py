@@ -570,6 +570,11 @@ _CAPTIONS: dict = {
         ("The recording's metadata gives {recording_landing_height:.2f} m.", ("recording_landing_height",)),
         ("Peak {peak_r:.0f} N (right) at {time_r_ms:.0f} ms and {peak_l:.0f} N (left) at {time_l_ms:.0f} ms "
          "after contact.", ("peak_r", "time_r", "peak_l", "time_l")),
+        ("Mesh refined around contact to {refined_step_ms:g} ms steps (refinement level {refined_level}); "
+         "numerical error of the peaks +-{error_r:.0f} N (right) and +-{error_l:.0f} N (left), their change from "
+         "the level before.", ("refined_step_ms", "refined_level", "error_r", "error_l")),
+        ("The last two levels differ by more than the refinement's tolerance: the peaks are not mesh-converged.",
+         ("not_converged",)),
         ("Dashed line: threshold {threshold:.0f} N.", ("threshold",)),
         ("Shaded: before initial ground contact, while the skier is in the air; the peaks are taken from contact "
          "on.", ()),
