@@ -322,6 +322,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="study meshes (s) the adaptive scheme starts from (default: the config's mesh_step and 10 ms)")
     ap.add_argument("--part", default="0/1", help="k/K: solve the landings i with i %% K == k")
     ap.add_argument("--report", action="store_true", help="only summarise the records")
+    ap.add_argument("--earlier", default=str(REPO / "bench" / "results" / "mesh_convergence_nearest_node.jsonl"),
+                    help="records of version 0.5.0 (t1 at the nearest node, OP_per's boundary conditions from "
+                         "each mesh's unrefined OP_ref), summarised beside the current ones when the file exists")
     ap.add_argument("--records", default=str(REPO / "bench" / "results" / "mesh_convergence.jsonl"))
     ap.add_argument("--workdir", default=str(REPO / "bench" / "work" / "mesh_convergence"))
     ap.add_argument("--out", default=str(REPO / "bench" / "results" / "mesh_convergence.json"))
@@ -394,6 +397,14 @@ def main(argv: list[str] | None = None) -> int:
                                         "cpu_seconds", "final_level", "mesh_converged", "peak_error_r",
                                         "peak_error_l", "levels")} for r in base.values()},
            **summary}
+    earlier = Path(a.earlier)
+    if earlier.exists():
+        old = {k_: r for k_, r in read_records(earlier).items() if r["index"] >= 0}
+        out["version_0_5_0"] = {
+            "records_file": earlier.name, "records": len(old),
+            "definition": "t1 at the OP_ref mesh node nearest touchdown - 0.1 s (0.15 s at 20 ms, 0.16 s at 10 and "
+                          "5 ms); OP_per's boundary conditions from each mesh's own unrefined OP_ref",
+            **summarise(old, [0.02, 0.01, 0.005], ["per_mesh", "graded", "adaptive"], 0.02, threshold)}
     save_json(out, a.out)
     print(json.dumps({k_: out[k_] for k_ in ("class_agreement_with_finest", "peak_within_10pct_of_finest",
                                              "default_mesh_class_agreement", "default_mesh_peak_within_10pct")},

@@ -386,7 +386,8 @@ def run_reference(out_h5: str | os.PathLike, out_json: str | os.PathLike, record
     if ref.refinement is not None:
         summary["refinement"] = refinement_summary(ref.refinement)
     summary.update(_unperturbed_figures(model, ref, log=log))
-    log(f"touchdown {ref.touchdown:.4f} s, t1 {ref.t1:.4f} s (node {ref.k1}); peak ACL R {pa.peak_acl[0]:.0f} N, "
+    log(f"touchdown {pa.touchdown:.4f} s (study mesh {ref.touchdown:.4f} s), t1 {ref.t1:.4f} s (node {ref.k1}); "
+        f"peak ACL R {pa.peak_acl[0]:.0f} N, "
         f"L {pa.peak_acl[1]:.0f} N; RMS tracking error " + ", ".join(f"{k} {v:.3g}" for k, v in ref.rms_error.items()))
     if not r.ok:
         msg = (f"OP_ref did not converge: status {r.status} ({r.return_status}) after {r.iterations} iterations, "
