@@ -52,13 +52,15 @@ def standing_posture(m: SkierModel, hip=60.0, knee=70.0, ankle=20.0) -> np.ndarr
 def op_ref_flight_figures(ref) -> dict:
     """What the flight-phase checks of OP_ref assert on: |touchdown - the recording's estimate|
     and the mesh interval holding the estimate (s), the hip's flight RMS tracking error (m) per
-    coordinate, the largest ACL force and ski-snow force at t0 (N)."""
+    coordinate, the largest ACL force and ski-snow force at t0 (N); of the reported solve
+    (``ref.final``: the last refinement level's when OP_ref was refined), the interval the study
+    mesh's."""
     td_data = ref.data.touchdown_estimate
     k = int(np.searchsorted(ref.mesh.nodes, td_data)) - 1
-    rec = ref.record
+    rec = ref.final
     sel = rec.t <= td_data + 1e-9
     rms = {name: float(np.sqrt(np.mean((rec.X[i, sel] - ref.data.at(name, rec.t[sel])) ** 2)))
            for i, name in ((0, "hip_x"), (1, "hip_y"))}
-    return {"touchdown_error_s": abs(ref.touchdown - td_data), "interval_s": float(ref.mesh.steps[k]),
+    return {"touchdown_error_s": abs(rec.analysis.touchdown - td_data), "interval_s": float(ref.mesh.steps[k]),
             "flight_nodes": int(sel.sum()), "hip_rms_m": rms, "acl_t0_n": float(rec.analysis.acl[:, 0].max()),
             "binding_force_t0_n": float(rec.analysis.binding_force[:, 0].max())}

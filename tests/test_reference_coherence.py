@@ -27,7 +27,8 @@ def test_touchdown_within_one_interval_of_the_recording(reference):
     ref, summary, _ = reference
     f = op_ref_flight_figures(ref)
     assert f["touchdown_error_s"] <= f["interval_s"] + 1e-9, f
-    assert summary["touchdown_s"] == pytest.approx(ref.touchdown)
+    assert summary["touchdown_s"] == pytest.approx(ref.final.analysis.touchdown)
+    assert summary["study_mesh_touchdown_s"] == pytest.approx(ref.touchdown)
 
 
 def test_flight_phase_hip_tracking_within_one_and_a_half_sigma(reference):

@@ -313,15 +313,16 @@ def refinement_summary(rf) -> dict:
 
 def _unperturbed_figures(model, ref, log: Log = _stamp) -> dict:
     """The reference's landing height from its own solution and OP_per(0)'s status, J2,
-    touchdown, landing height, IGC posture and peak ACL per knee (for reference.json); with
-    ``ocp.refinement`` enabled, OP_per(0) refined like every landing (its peaks and J2 are then
-    the final level's, the study mesh's kept beside them)."""
+    touchdown, landing height, IGC posture and peak ACL per knee on the study mesh (for
+    reference.json); with ``ocp.refinement`` enabled also OP_per(0) refined like every landing
+    (``op_per_0.refinement``: its levels, final peaks and their error bar)."""
     import numpy as np
 
     from .ocp.collocation import Mesh
     from .ocp.problems import analyse, landing_height
     r = ref.record
-    out = {"landing_height_solution": landing_height(model, r.X, r.t, ref.touchdown)}
+    f = ref.final  # the reported OP_ref solve
+    out = {"landing_height_solution": landing_height(model, f.X, f.t, float(f.analysis.touchdown))}
     if ref.base is None:
         out["op_per_0"] = {"status": "not solved", "reason": ref.base_failure}
         return out
@@ -340,9 +341,7 @@ def _unperturbed_figures(model, ref, log: Log = _stamp) -> dict:
         res = PerturbedProblem(model, ref, ref.settings, log=log).solve(np.zeros(7), index=-1)
         if res.refinement is not None:
             rs = refinement_summary(res.refinement)
-            out["op_per_0"]["refinement"] = rs
-            out["op_per_0"]["peak_acl_n"] = rs["peak_acl_n"]
-            out["op_per_0"]["j2"] = rs["objective"]
+            out["op_per_0"]["refinement"] = rs  # peak_acl_n and j2 above stay the study mesh's
             log(f"OP_per(0) refined: level {rs['final_level']}, peak ACL R {rs['peak_acl_n']['r']:.0f} N "
                 f"+- {rs['peak_acl_error_n']['r']:.0f}, L {rs['peak_acl_n']['l']:.0f} N "
                 f"+- {rs['peak_acl_error_n']['l']:.0f}, converged {rs['converged']}")
@@ -375,7 +374,8 @@ def run_reference(out_h5: str | os.PathLike, out_json: str | os.PathLike, record
     prov = provenance(cfg, extra=extra)
     summary = {"status": r.status, "return_status": r.return_status, "iterations": r.iterations,
                "objective": r.objective, "max_violation": r.max_violation, "wall_seconds": r.wall_seconds,
-               "build_seconds": ref.build_seconds, "touchdown_s": ref.touchdown, "t1_s": ref.t1, "k1": ref.k1,
+               "build_seconds": ref.build_seconds, "touchdown_s": float(pa.touchdown),
+               "study_mesh_touchdown_s": ref.touchdown, "t1_s": ref.t1, "k1": ref.k1,
                "mesh": ref.mesh.describe(), "n_intervals": int(ref.mesh.n),
                "igc_posture_deg": {k: float(v) for k, v in pa.igc_posture.items()},
                "peak_acl_n": {"r": float(pa.peak_acl[0]), "l": float(pa.peak_acl[1])},

@@ -92,7 +92,7 @@ def coherence(model, ref, threshold: float, recording_landing_height: float | No
     """OP_ref and OP_per(0) side by side (see the module docstring); ``ref`` is a
     :class:`skiacl.ocp.ReferenceSolution` with its ``base`` (OP_per(0)) when it was solved."""
     s = ref.settings
-    rec = ref.record  # the study mesh's (OP_per(0) lives on it; k1 indexes it)
+    rec = ref.final  # the reported OP_ref solve (the last refinement level's when refined)
     out = {"threshold_n": float(threshold),
            "recording": {"touchdown_s": float(ref.data.touchdown_estimate),
                          "landing_height_m": recording_landing_height,
@@ -105,14 +105,16 @@ def coherence(model, ref, threshold: float, recording_landing_height: float | No
     r["flight_tracking"] = flight_tracking(rec.t, rec.X, model, ref.data, s.sigma)
     r["rms_tracking_error"] = dict(ref.rms_error)
     t1 = ref.t1
-    k1 = ref.k1
-    r["j2_from_t1"] = mean_squared_activation(model, rec.t[k1:], rec.X[:, k1:], s.w_mus)
+    kf = int(np.argmin(np.abs(rec.t - t1)))  # t1 is a node of every level's mesh
+    r["j2_from_t1"] = mean_squared_activation(model, rec.t[kf:], rec.X[:, kf:], s.w_mus)
     out["op_ref"] = r
     if ref.base is None:
         out["op_per_0"] = None
         out["op_per_0_failure"] = ref.base_failure
         return out
-    tb = rec.t[k1:]
+    k1 = ref.k1
+    tb = ref.mesh.nodes[k1:]  # OP_per(0) lives on the study mesh, from the study states' t1
+    X_study = ref.study_states()[0]
     b = landing_summary(model, tb, ref.base.X, threshold, s.touchdown_threshold, s.w_mus)
     out["op_per_0"] = b
     from ..ocp.problems import coordinate_of
@@ -120,7 +122,7 @@ def coherence(model, ref, threshold: float, recording_landing_height: float | No
     for name in TRACKED:
         i = coordinate_of(model, name)
         unit = 1.0 if name in ("hip_x", "hip_y") else 180.0 / np.pi
-        diff[name] = float(np.sqrt(np.mean((ref.base.X[i] - rec.X[i, k1:]) ** 2)) * unit)
+        diff[name] = float(np.sqrt(np.mean((ref.base.X[i] - X_study[i, k1:]) ** 2)) * unit)
     out["state_rms_difference"] = diff
     out["horizon_s"] = [float(t1), float(rec.t[-1])]
     out["posture"] = list(POSTURE)
