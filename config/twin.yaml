@@ -20,3 +20,9 @@ ocp:
   # OP_per(0) starts from OP_ref's whole state at t1, muscle states included: only then is the
   # truth's tail the optimum of the tail problem (Bellman's principle; ocp/twin.py)
   fix_muscle_states_at_t1: true
+  # The truth is a collocation solution on the 20 ms study mesh, and Bellman's principle holds
+  # for the same discretisation only: OP_ref and OP_per(0) are solved on that mesh, unrefined
+  # (a refined OP_ref gives OP_per other boundary states; with 0.6.0's defaults, refinement and t1 alignment, OP_per(0) moved
+  # knee_l 6.3 deg RMS off the truth), and t1 is the generator's node.
+  refinement: {enabled: false}
+  t1_alignment: nearest_node
