@@ -28,7 +28,10 @@ def pytest_configure(config):
 #: The CI-sized mesh of the solver tests: 20 ms over touchdown - 0.12 s .. touchdown + 0.06 s
 #: (OP_ref 9 intervals, OP_per 8 intervals, 866 variables); each solve takes about a second.
 COARSE = {"mesh_step": 0.02, "mesh_fine_step": None, "reference_before_touchdown": 0.12,
-          "reference_after_touchdown": 0.06, "ipopt": {"mu_init": 1e-3, "max_iter": 1500}}
+          "reference_after_touchdown": 0.06, "ipopt": {"mu_init": 1e-3, "max_iter": 1500},
+          # one OP_ref solve per session: t1 alignment and OP_ref's refinement are tested on the
+          # tiny study's reference (tests/test_reference_refinement.py)
+          "t1_alignment": "nearest_node"}
 
 
 @pytest.fixture(scope="session")

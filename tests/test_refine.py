@@ -169,45 +169,6 @@ def test_refinement_stops_at_the_first_level_within_the_tolerance(coarse_referen
         assert a.peak_acl == b.peak_acl and a.j2 == b.j2
 
 
-@pytest.mark.numerics
-def test_reference_refinement_levels_round_trip_and_keep_t1(coarse_reference, tmp_path):
-    """OP_ref through the refinement (``refine_reference``) on the CI-sized reference: with a
-    tolerance no level can meet, the one level is solved from the study mesh's solution over the
-    whole horizon; its mesh keeps every study node (so t1, where OP_per starts, is still a node),
-    and OP_per's boundary states are the refined solve's values there; the error bar is the level
-    change of each knee's peak; the reference file keeps the levels and the final solve, and
-    ``final`` is what is reported. Every assertion is an identity of the code path, not a number
-    of one CPU."""
-    from skiacl.ocp.io import load_reference, save_reference
-    from skiacl.ocp.refine import refine_reference
-    model, ref = coarse_reference
-    r = RefinementSettings.from_dict({"enabled": True, "fine_steps": [0.01], "tolerance": 1e-12})
-    rf = refine_reference(model, ref.data, ref, r, log=lambda _m: None)
-    assert rf.levels[0].peak_acl == tuple(float(v) for v in ref.record.analysis.peak_acl)
-    assert rf.levels[1].status in ("converged", "acceptable"), [lv.describe() for lv in rf.levels]
-    assert rf.final_level == 1 and not rf.converged
-    assert rf.window == (0, ref.mesh.n)  # reference_window: horizon, every interval refined
-    for t in ref.mesh.nodes:
-        assert np.min(np.abs(rf.mesh.nodes - t)) < 1e-12
-    assert np.all(rf.mesh.steps <= 0.01 * (1 + 1e-12)) and rf.mesh.n >= 2 * ref.mesh.n - 1
-    np.testing.assert_allclose(rf.peak_error, np.abs(np.subtract(rf.levels[1].peak_acl, rf.levels[0].peak_acl)))
-    ref.refinement = rf
-    try:
-        save_reference(tmp_path / "ref.h5", ref, {"config_hash": "test"})
-    finally:
-        ref.refinement = None  # the session fixture is shared
-    back = load_reference(tmp_path / "ref.h5")
-    assert back.record.X.shape == ref.record.X.shape  # OP_per's start: the study mesh's solve
-    assert back.final is not back.record and back.final.X.shape[1] == rf.mesh.n + 1
-    np.testing.assert_array_equal(back.final.analysis.peak_acl, rf.record.analysis.peak_acl)
-    assert [lv.describe() for lv in back.refinement.levels] == [lv.describe() for lv in rf.levels]
-    assert back.refinement.peak_error == rf.peak_error
-    X, U = back.study_states()  # OP_per's boundary conditions: the refined solve at the study nodes
-    k = [int(np.argmin(np.abs(rf.mesh.nodes - t))) for t in ref.mesh.nodes]
-    np.testing.assert_array_equal(X, rf.record.X[:, k])
-    assert U.shape == ref.record.U.shape and np.all(np.isfinite(U))
-
-
 def test_with_node_splits_the_interval_that_holds_it():
     from skiacl.ocp.problems import with_node
     m = Mesh.uniform(0.13, 0.02, 26)
@@ -219,22 +180,6 @@ def test_with_node_splits_the_interval_that_holds_it():
     assert with_node(m, 0.15) is m  # already a node
     with pytest.raises(ValueError, match="outside the mesh"):
         with_node(m, 0.9)
-
-
-@pytest.mark.numerics
-def test_t1_lies_t1_before_touchdown_after_alignment(coarse_reference):
-    """``t1_alignment: mesh`` (the default, used by the shared fixture): the node OP_per starts
-    from is t1_before_touchdown before the reported OP_ref touchdown to within the tolerance,
-    unless every extra solve was spent (then the offset left is recorded); t1 is a node of the
-    stored mesh and OP_per's first interval is at most a study step. An identity of the loop's
-    stopping rule, whatever a CPU's touchdown is."""
-    _model, ref = coarse_reference
-    a, s = ref.t1_alignment, ref.settings
-    assert a["method"] == "mesh" and a["t1_s"] == ref.t1 == ref.mesh.nodes[ref.k1]
-    assert np.isclose(a["target_s"], a["touchdown_s"] - s.t1_before_touchdown, rtol=0, atol=1e-12)
-    assert abs(a["residual_s"]) <= s.t1_alignment_tolerance or a["solves"] == 3
-    assert np.isclose(a["touchdown_s"], ref.final.analysis.touchdown, rtol=0, atol=1e-12)
-    assert ref.mesh.steps[ref.k1] <= s.mesh_step * (1 + 1e-9)
 
 
 def test_peaks_change_sees_each_knee():
