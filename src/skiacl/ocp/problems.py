@@ -413,11 +413,7 @@ def solve_reference(model: SkierModel, data: TrackingData, s: OcpSettings, log: 
     td = rec.analysis.touchdown
     if not np.isfinite(td):
         raise RuntimeError("OP_ref solution never touches down (binding segment force below threshold)")
-    target = td - s.t1_before_touchdown
-    k1 = int(np.argmin(np.abs(mesh.nodes - target)))
-    if target < mesh.t0 - 1e-9:
-        raise ValueError(f"t1 = touchdown {td:.3f} s - {s.t1_before_touchdown} s lies before the horizon "
-                         f"start {mesh.t0:.3f} s: the recording must start earlier")
+    k1, _ = t1_node(mesh, td, s.t1_before_touchdown)
     rms = {}
     for n, i in zip(names, idx):
         e = rec.X[i] - data.at(n, mesh.nodes)
@@ -514,13 +510,19 @@ def solve_base(model: SkierModel, ref: ReferenceSolution, s: OcpSettings | None 
     return base
 
 
+def t1_node(mesh: Mesh, touchdown: float, t1_before: float) -> tuple[int, float]:
+    """(k1, target): the node of ``mesh`` nearest target = ``touchdown`` - ``t1_before`` (s), and
+    that target. ``ValueError`` when the target lies before the mesh starts."""
+    target = touchdown - t1_before
+    if target < mesh.t0 - 1e-9:
+        raise ValueError(f"t1 = touchdown {touchdown:.3f} s - {t1_before} s lies before the horizon start "
+                         f"{mesh.t0:.3f} s: the recording must start earlier")
+    return int(np.argmin(np.abs(mesh.nodes - target))), float(target)
+
+
 def _place_t1(ref: ReferenceSolution, touchdown: float) -> tuple[int, float]:
-    """(k1, target): the study-mesh node nearest ``touchdown`` - t1_before_touchdown, and that target (s)."""
-    target = touchdown - ref.settings.t1_before_touchdown
-    if target < ref.mesh.t0 - 1e-9:
-        raise ValueError(f"t1 = touchdown {touchdown:.3f} s - {ref.settings.t1_before_touchdown} s lies before the "
-                         f"horizon start {ref.mesh.t0:.3f} s: the recording must start earlier")
-    return int(np.argmin(np.abs(ref.mesh.nodes - target))), float(target)
+    """:func:`t1_node` on OP_ref's study mesh with its settings' t1_before_touchdown."""
+    return t1_node(ref.mesh, touchdown, ref.settings.t1_before_touchdown)
 
 
 def _refined(model: SkierModel, data: TrackingData, ref: ReferenceSolution, log: Log) -> ReferenceSolution:

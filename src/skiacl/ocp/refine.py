@@ -285,101 +285,62 @@ class Refiner:
         and is recorded; the last successful level's solve is kept."""
         from .problems import _record
         p, r = self.p, self.r
-        a0 = rec0.analysis
         out = Refinement(record=rec0, mesh=p.mesh)
-        lev0 = Level(0, float(np.max(p.mesh.steps)), p.mesh.n, rec0.status, int(rec0.iterations),
-                     tuple(float(v) for v in a0.peak_acl), tuple(float(v) for v in a0.peak_time_after_igc),
-                     float(rec0.objective), float(a0.touchdown), float(cpu0), float(rec0.wall_seconds))
-        out.levels.append(lev0)
-        if not rec0.ok or not np.isfinite(a0.touchdown):
+        out.levels.append(_level(0, float(np.max(p.mesh.steps)), p.mesh.n, rec0, float(cpu0),
+                                 float(rec0.wall_seconds), 0.0))
+        if not rec0.ok or not np.isfinite(rec0.analysis.touchdown):
             return out
-        ka, kb = level_window(p.mesh, float(a0.touchdown), r)
-        out.window = (ka, kb)
-        prev, prev_mesh, lam = rec0, p.mesh, lam0
-        for j, h in enumerate(r.fine_steps, start=1):
-            mesh = impact_mesh(p.mesh, ka, kb, float(h))
-            c0, w0 = time.process_time(), time.perf_counter()
+        ka, kb = level_window(p.mesh, float(rec0.analysis.touchdown), r)
+        lam = [lam0]  # the previous level's multipliers (IPOPT's warm start of the next)
+
+        def solve(j: int, mesh: Mesh, prev, prev_mesh: Mesh):
             tr, build = self.transcription(mesh)
-            X0, U0, lx, lg = transfer(prev_mesh, mesh, prev.X, prev.U,
-                                      *(lam if (lam is not None and r.warm_duals) else (None, None)),
-                                      nx=p.model.nx, nu=p.model.nu)
+            warm = lam[0] if (lam[0] is not None and r.warm_duals) else (None, None)
+            X0, U0, lx, lg = transfer(prev_mesh, mesh, prev.X, prev.U, *warm, nx=p.model.nx, nu=p.model.nu)
             lbx, ubx = self.bounds(tr, eps_rad)
-            z0 = np.clip(tr.pack(X0, U0), lbx, ubx)
             try:
-                sol = tr.solve(z0, lbx, ubx, lam_x0=lx, lam_g0=lg)
+                sol = tr.solve(np.clip(tr.pack(X0, U0), lbx, ubx), lbx, ubx, lam_x0=lx, lam_g0=lg)
                 rec = _record(tr, sol, lbx, ubx, p.s.touchdown_threshold, attempts)
-                new_lam = (sol["lam_x"], sol["lam_g"])
             except Exception as exc:  # recorded as a failed level, never raised
-                rec, new_lam = None, None
                 attempts.append(f"level{j}:exception:{type(exc).__name__}: {exc}")
-            cpu, wall = time.process_time() - c0, time.perf_counter() - w0
-            if rec is None:
-                out.levels.append(Level(j, float(h), mesh.n, "failed", -1, (math.nan,) * 2, (math.nan,) * 2,
-                                        math.nan, math.nan, cpu, wall, build))
-                break
-            an = rec.analysis
-            lev = Level(j, float(h), mesh.n, rec.status, int(rec.iterations),
-                        tuple(float(v) for v in an.peak_acl), tuple(float(v) for v in an.peak_time_after_igc),
-                        float(rec.objective), float(an.touchdown), cpu, wall, build)
-            last = out.levels[-1]
-            lev.peak_change = peaks_change(lev.peak_acl, last.peak_acl, r.peak_floor)
-            lev.j2_change = relative_change(lev.j2, last.j2)
-            out.levels.append(lev)
-            attempts.append(lev.describe())
-            if not rec.ok:
-                break
-            out.record, out.mesh, out.final_level = rec, mesh, j
-            out.peak_error = tuple(abs(a - b) for a, b in zip(lev.peak_acl, last.peak_acl))
-            out.j2_error = abs(lev.j2 - last.j2)
-            prev, prev_mesh, lam = rec, mesh, new_lam
-            if lev.peak_change <= r.tolerance and lev.j2_change <= r.tolerance:
-                out.converged = True
-                break
-        return out
+                return None, build
+            lam[0] = (sol["lam_x"], sol["lam_g"])
+            return rec, build
+
+        return _run_levels(out, p.mesh, (ka, kb), r, solve, lambda lev: attempts.append(lev.describe()))
 
 
-def refine_reference(model, data, ref, r: RefinementSettings, log: Log = print) -> Refinement:
-    """OP_ref through the same levels and stop rule as an OP_per landing: each level refines the
-    study mesh and re-solves the tracking problem from the previous level's solution (primal
-    only: OP_ref's cold IPOPT options; one solve per study). With ``reference_window: horizon``
-    (default) every interval is refined: OP_per takes its boundary conditions from OP_ref at t1
-    (in the air) and T (after the landing), outside any impact window, so the whole reference
-    must converge; with ``impact`` only the window around the level-0 touchdown, as for OP_per. The compared cost is OP_ref's whole objective (J1 + J2). ``ref`` is the
-    solved :class:`~skiacl.ocp.problems.ReferenceSolution` on the study mesh (level 0). Never
-    raises: a failed level ends the refinement and is recorded."""
-    from .problems import solve_reference
-    rec0, a0 = ref.record, ref.record.analysis
-    out = Refinement(record=rec0, mesh=ref.mesh)
-    out.levels.append(Level(0, float(np.max(ref.mesh.steps)), ref.mesh.n, rec0.status, int(rec0.iterations),
-                            tuple(float(v) for v in a0.peak_acl), tuple(float(v) for v in a0.peak_time_after_igc),
-                            float(rec0.objective), float(a0.touchdown), math.nan, float(rec0.wall_seconds),
-                            float(ref.build_seconds)))
-    if not rec0.ok or not np.isfinite(ref.touchdown):
-        return out
-    ka, kb = (0, ref.mesh.n) if r.reference_window == "horizon" else level_window(ref.mesh, float(ref.touchdown), r)
-    out.window = (ka, kb)
-    prev, prev_mesh = rec0, ref.mesh
+def _level(j: int, h: float, intervals: int, rec, cpu: float, wall: float, build: float) -> Level:
+    """The Level of a solve ``rec`` (SolveRecord) on a mesh of ``intervals`` with step ``h`` (s)."""
+    an = rec.analysis
+    return Level(j, float(h), int(intervals), rec.status, int(rec.iterations), tuple(float(v) for v in an.peak_acl),
+                 tuple(float(v) for v in an.peak_time_after_igc), float(rec.objective), float(an.touchdown),
+                 float(cpu), float(wall), float(build))
+
+
+def _run_levels(out: Refinement, coarse: Mesh, window: tuple, r: RefinementSettings, solve, note) -> Refinement:
+    """The level loop of OP_per landings and of OP_ref: level j refines the coarse nodes
+    ``window`` of ``coarse`` to ``r.fine_steps[j-1]`` and calls ``solve(j, mesh, prev, prev_mesh)``
+    -> (SolveRecord or None on failure, build seconds), warm-started from the previous level
+    ``prev`` on ``prev_mesh``; ``note(level)`` reports each solved level. It stops at a failed
+    level or when peaks and J2 change by at most ``r.tolerance`` (:func:`peaks_change`). ``out``
+    holds level 0 and is completed in place."""
+    out.window = tuple(window)
+    prev, prev_mesh = out.record, out.mesh
     for j, h in enumerate(r.fine_steps, start=1):
-        mesh = impact_mesh(ref.mesh, ka, kb, float(h))
-        X0, U0, _, _ = transfer(prev_mesh, mesh, prev.X, prev.U)
+        mesh = impact_mesh(coarse, window[0], window[1], float(h))
         c0, w0 = time.process_time(), time.perf_counter()
-        try:
-            sol = solve_reference(model, data, ref.settings, log=log, mesh=mesh, start=(X0, U0))
-            rec, build = sol.record, sol.build_seconds
-        except Exception as exc:  # no touchdown, a build failure: a failed level, never raised
-            log(f"OP_ref level {j}: {type(exc).__name__}: {exc}")
+        rec, build = solve(j, mesh, prev, prev_mesh)
+        cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+        if rec is None:
             out.levels.append(Level(j, float(h), mesh.n, "failed", -1, (math.nan,) * 2, (math.nan,) * 2,
-                                    math.nan, math.nan, time.process_time() - c0, time.perf_counter() - w0))
+                                    math.nan, math.nan, cpu, wall, float(build)))
             break
-        an = rec.analysis
-        lev = Level(j, float(h), mesh.n, rec.status, int(rec.iterations), tuple(float(v) for v in an.peak_acl),
-                    tuple(float(v) for v in an.peak_time_after_igc), float(rec.objective), float(an.touchdown),
-                    time.process_time() - c0, time.perf_counter() - w0, float(build))
-        last = out.levels[-1]
+        lev, last = _level(j, h, mesh.n, rec, cpu, wall, build), out.levels[-1]
         lev.peak_change = peaks_change(lev.peak_acl, last.peak_acl, r.peak_floor)
         lev.j2_change = relative_change(lev.j2, last.j2)
         out.levels.append(lev)
-        log(f"OP_ref {lev.describe()}")
+        note(lev)
         if not rec.ok:
             break
         out.record, out.mesh, out.final_level = rec, mesh, j
@@ -390,3 +351,34 @@ def refine_reference(model, data, ref, r: RefinementSettings, log: Log = print) 
             out.converged = True
             break
     return out
+
+
+def refine_reference(model, data, ref, r: RefinementSettings, log: Log = print) -> Refinement:
+    """OP_ref through the same levels and stop rule as an OP_per landing: each level refines the
+    study mesh and re-solves the tracking problem from the previous level's solution (primal
+    only: OP_ref's cold IPOPT options; one solve per study). With ``reference_window: horizon``
+    (default) every interval is refined: OP_per takes its boundary conditions from OP_ref at t1
+    (in the air) and T (after the landing), outside any impact window, so the whole reference
+    must converge; with ``impact`` only the window around the level-0 touchdown, as for OP_per.
+    The compared cost is OP_ref's whole objective (J1 + J2). ``ref`` is the solved
+    :class:`~skiacl.ocp.problems.ReferenceSolution` on the study mesh (level 0). Never raises: a
+    failed level ends the refinement and is recorded."""
+    from .problems import solve_reference
+    rec0 = ref.record
+    out = Refinement(record=rec0, mesh=ref.mesh)
+    out.levels.append(_level(0, float(np.max(ref.mesh.steps)), ref.mesh.n, rec0, math.nan,
+                             float(rec0.wall_seconds), float(ref.build_seconds)))
+    if not rec0.ok or not np.isfinite(ref.touchdown):
+        return out
+    window = (0, ref.mesh.n) if r.reference_window == "horizon" else level_window(ref.mesh, float(ref.touchdown), r)
+
+    def solve(j: int, mesh: Mesh, prev, prev_mesh: Mesh):
+        X0, U0, _, _ = transfer(prev_mesh, mesh, prev.X, prev.U)
+        try:
+            sol = solve_reference(model, data, ref.settings, log=log, mesh=mesh, start=(X0, U0))
+        except Exception as exc:  # no touchdown, a build failure: a failed level, never raised
+            log(f"OP_ref level {j}: {type(exc).__name__}: {exc}")
+            return None, 0.0
+        return sol.record, sol.build_seconds
+
+    return _run_levels(out, ref.mesh, window, r, solve, lambda lev: log(f"OP_ref {lev.describe()}"))
