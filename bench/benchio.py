@@ -16,7 +16,7 @@ from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
 
-__all__ = ["portable_path", "scrub_paths", "save_json"]
+__all__ = ["portable_path", "scrub_paths", "save_json", "append_jsonl", "read_jsonl"]
 
 
 def portable_path(text: str) -> str:
@@ -58,3 +58,28 @@ def save_json(obj: Any, path: str | os.PathLike) -> None:
         os.replace(tmp, dest)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def append_jsonl(path: str | os.PathLike, rec: Any) -> None:
+    """Append ``rec`` as one JSON line with a single O_APPEND write(): whole lines even when two
+    processes append to the same file; fsync'd, so a crash loses at most the line being written."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
+        os.write(fd, (json.dumps(rec, separators=(",", ":"), default=str) + "\n").encode())
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def read_jsonl(path: str | os.PathLike) -> list:
+    """The records of a JSON-lines file in order (a torn last line, from a crash, is skipped)."""
+    path, out = Path(path), []
+    if path.exists():
+        for line in path.read_text().splitlines():
+            try:
+                out.append(json.loads(line))
+            except json.JSONDecodeError:
+                continue
+    return out

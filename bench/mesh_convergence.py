@@ -53,7 +53,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from benchio import REPO, save_json  # noqa: E402
+from benchio import REPO, append_jsonl, read_jsonl, save_json  # noqa: E402
 
 PAPER_SD = {"trunk": 9.2, "hip": 9.4, "knee": 8.7, "ankle": 5.2}  # deg, Barone et al. 1999 via the paper
 PEAK_FLOOR_N = 20.0
@@ -66,26 +66,12 @@ def _key(mode: str, step: float, index: int) -> str:
 
 def read_records(path: Path) -> dict:
     """(mode|step|index) -> record of the JSON-lines file (a torn last line is ignored)."""
-    out = {}
-    if path.exists():
-        for line in path.read_text().splitlines():
-            try:
-                r = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            out[_key(r["mode"], r["step"], r["index"])] = r
-    return out
+    return {_key(r["mode"], r["step"], r["index"]): r for r in read_jsonl(path)}
 
 
 def append_record(path: Path, rec: dict) -> None:
     """One line, one write() with O_APPEND: whole lines even with two processes appending."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
-    try:
-        os.write(fd, (json.dumps(rec, separators=(",", ":")) + "\n").encode())
-        os.fsync(fd)
-    finally:
-        os.close(fd)
+    append_jsonl(path, rec)
 
 
 def settings_tag(s) -> str:
@@ -130,7 +116,9 @@ class References:
         return self.cache[key]
 
     def common(self, step: float):
-        """The finest mesh's OP_ref resampled onto OP_per's horizon at ``step``, OP_per(0) solved there."""
+        """The finest mesh's OP_ref resampled onto OP_per's horizon at ``step``, OP_per(0) solved
+        there; kept in ``common_<step>ms_<hash>.h5`` with the finest reference's settings hash, so
+        a changed setting re-solves it as it re-solves that reference."""
         from skiacl.ocp import solve_base
         from skiacl.ocp.problems import resample_reference
         key = ("common", step)
@@ -143,7 +131,8 @@ class References:
                 ref = resample_reference(finest, horizon / max(2, round(horizon / step)))
                 ref.base = solve_base(self.model, ref, ref.settings, log=self.log)
                 return ref
-            self.cache[key] = self._solved(self.workdir / f"common_{step * 1e3:g}ms.h5", make)
+            tag = settings_tag(finest.settings)
+            self.cache[key] = self._solved(self.workdir / f"common_{step * 1e3:g}ms_{tag}.h5", make)
         return self.cache[key]
 
 
