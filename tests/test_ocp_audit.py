@@ -172,3 +172,29 @@ def test_named_extra_starts_are_the_audit_starts_and_keep_the_lowest_j2(coarse_r
     assert rec.objective == pytest.approx(min(v for v in j2.values() if not math.isnan(v)), rel=1e-5)
     with pytest.raises(ValueError, match=r"ocp\.extra_starts\.0 = 'bogus'"):
         extra_start_plan(_replace(s, extra_starts=["bogus"]), True)
+
+
+def test_certification_of_one_landing_reports_the_lowest_j2(coarse_reference, audited):
+    """A landing certified on the CI-sized mesh: solved from the study's path and from the audit's
+    starts, the reported solution is the one of lowest J2 by the audit's rule (a start replaces
+    the branch only when lower by more than SAME_J2). Each start's solution is the audit's for
+    that start (same process, deterministic solves: equal to the entry's 10 digits), and every
+    solution stays in the attempts. Asserted as properties of the solutions, not as numbers."""
+    from skiacl.ocp import PerturbedProblem
+    from skiacl.ocp.certify import SAME_J2, certified_result
+    from skiacl.study.certify import parse_certify
+    model, ref = coarse_reference
+    branch = PerturbedProblem(model, ref, ref.settings, log=QUIET, base=ref.base).solve(EPS_AUDIT, index=0)
+    aud = Auditor(model, ref, ref.settings, ["reference", "adaptive"], base=ref.base, log=QUIET)
+    solved = aud.solve_results(EPS_AUDIT, index=0)
+    assert parse_audit(";".join(aud.entries(solved))) == audited
+    out = certified_result(branch, solved, 2000.0)
+    sols, chosen = parse_certify(";".join(out.record.attempts))
+    assert list(sols) == ["branch", "reference", "adaptive"] and chosen == out.certification.chosen
+    ok = {k: v for k, v in sols.items() if v["status"] in ("converged", "acceptable")}
+    assert "branch" in ok, "the CI landing converges on its own path"
+    low = min(ok, key=lambda k: ok[k]["j2"])
+    expect = low if ok[low]["j2"] < ok["branch"]["j2"] * (1 - SAME_J2) else "branch"
+    assert chosen == expect
+    assert out.final.objective == pytest.approx(sols[chosen]["j2"], rel=1e-9)
+    assert out.iterations == sum(v["iterations"] for v in sols.values() if v["iterations"] > 0)

@@ -304,7 +304,7 @@ class Capped(skiacl.ocp.PerturbedProblem):
 
 
 skiacl.ocp.PerturbedProblem = Capped
-pipeline._perturbations_for = lambda *a, **k: np.array([eps] * (stop - start))
+pipeline.perturbations_for = lambda *a, **k: np.array([eps] * (stop - start))
 with pipeline.job_environment(tree + "/failed_shard.log") as log:
     pipeline.run_shard(shard, tree + "/results/base/reference.h5", tree + "/results/base/perturbations.csv",
                        cfg, start=start, stop=stop, log=log)

@@ -39,8 +39,10 @@ def test_round_trip(tmp_path):
                       "touchdown", "peak_acl_r", "peak_acl_l", "peak_time_r", "peak_time_l"] +
                      [f"igc_{q}" for q in POSTURE] + ["wall_seconds", "attempts"] +
                      ["mesh_levels", "mesh_converged", "peak_error_r", "peak_error_l", "objective_error",
-                      "study_mesh_peak_acl_r", "study_mesh_peak_acl_l", "study_mesh_objective"])
+                      "study_mesh_peak_acl_r", "study_mesh_peak_acl_l", "study_mesh_objective",
+                      "certified", "certify_tie"])
     assert list(df.columns) == expected_cols
+    assert not df["certified"].any() and not df["certify_tie"].any()
     assert (df["mesh_levels"] == 0).all() and not df["mesh_converged"].any() and df["peak_error_r"].isna().all()
     for r in res:
         row = df.loc[df["index"] == r.index].iloc[0]
@@ -293,4 +295,5 @@ def test_version_1_files_still_read(tmp_path):
         del f["refined"]
     df = read_landings(p)
     assert (df["mesh_levels"] == 0).all() and df["peak_error_l"].isna().all()
+    assert not df["certified"].any() and not df["certify_tie"].any()  # absent before version 3
     assert read_trajectory(p, 1)["mesh"] == "study"

@@ -457,6 +457,45 @@ properties:
             items: {enum: [kinematic, reference, adaptive]}
             uniqueItems: true
             default: [kinematic, reference, adaptive]
+      certify:
+        description: >-
+          certification of the landings whose class the choice of local optimum can change
+          (skiacl.ocp.certify): a converged landing whose deciding peak lies in the band (ratios
+          of the threshold), or, with uncertain, whose class could flip within its mesh error, is
+          solved again from the starts, and the study reports the solution of lowest J2 (a start
+          replaces the study path's only when its J2 is lower by more than 1e-3 relative); every
+          start's J2, peak and class stay in the landing's attempts. Two converged solutions of
+          equal J2 (within 1e-3) and different class make the landing numerically uncertain.
+          Changing the band, the starts or (while enabled) the threshold re-solves the shards
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: true, description: "certify the landings in the band"}
+          band:
+            description: >-
+              [lo, hi]: peak / threshold ratios of the landings certified. Measured by
+              bench/certify_band.py (bench/results/certify_band.json): the 0.99 regression
+              quantile of how far the lowest-J2 start moves the peak, |dP| <= a + b P, gives the
+              peaks that can change class, |P - T| <= a + b P. Default: that band, rounded
+              outwards to 0.01, from the landings measured so far (bench/results/certify_band.json
+              gives their number, the band and its bootstrap interval)
+            type: array
+            items: {type: number, minimum: 0}
+            minItems: 2
+            maxItems: 2
+            default: [0.59, 1.62]
+          uncertain:
+            description: "also certify the landings whose class could flip within their mesh error"
+            type: boolean
+            default: true
+          starts:
+            description: the starts solved (as study.audit.starts)
+            type: array
+            items: {enum: [kinematic, reference, adaptive]}
+            uniqueItems: true
+            minItems: 1
+            default: [reference, adaptive]
   tables:
     description: Table 1 and Table 2 (Markdown and LaTeX formatting; the CSV files keep full numbers).
     type: object

@@ -37,7 +37,8 @@ from .fileio import sha256_file, write_json_atomic, write_text_atomic
 
 __all__ = ["THREAD_VARIABLES", "limit_threads", "job_environment", "deep_merge", "canonical",
            "variant_configs", "shard_ranges", "reference_config", "shard_config", "recording_is_synthetic",
-           "check_recordings", "recording_options", "run_export_medoids", "solve_landing",
+           "check_recordings", "recording_options", "run_export_medoids", "solve_landing", "perturbed_problem",
+           "perturbations_for",
            "run_recording", "run_reference", "run_perturbations", "run_shard", "run_merge", "run_classify",
            "run_statistics", "run_fig_model", "run_fig_peak_histograms", "run_fig_posture_boxplots",
            "run_fig_medoid_stick_figures", "run_fig_reference_acl", "run_medoids", "medoid_caption_numbers",
@@ -175,13 +176,17 @@ def reference_config(cfg: Mapping, model_hash: str, version: str) -> dict:
 
 def shard_config(cfg: Mapping, model_hash: str, version: str) -> dict:
     """The config subset the OP_per solves depend on: :func:`reference_config` with the whole
-    ``ocp`` section, plus the study's ``n``, ``seed``, ``sd_deg`` (and the audit settings). Not
-    the shard size, the threshold or any figure setting, so changing those re-solves nothing. Its
+    ``ocp`` section, plus the study's ``n``, ``seed``, ``sd_deg``, the audit settings and, when
+    certification is on, its settings with the threshold. Not the shard size, the threshold
+    (certification off) or any figure setting, so changing those re-solves nothing. Its
     :func:`~skiacl.config.config_hash` is the ``config_hash`` of every shard and is checked by
     the merge."""
     out = reference_config(cfg, model_hash, version)
     out["ocp"] = cfg["ocp"]
     out["study"] = {k: cfg["study"][k] for k in ("n", "seed", "sd_deg", "audit") if k in cfg["study"]}
+    cert = dict(cfg["study"].get("certify") or {})
+    if cert.get("enabled"):  # which landings are certified depends on the threshold
+        out["study"]["certify"] = {**cert, "threshold": float(cfg["study"]["threshold"])}
     return canonical(out)
 
 
@@ -421,7 +426,7 @@ def run_perturbations(out_csv: str | os.PathLike, *, n: int, seed: int, sd_deg: 
     log(f"wrote {n} perturbations (seed {seed}, SD {dict(sd_deg)} deg) to {out_csv}")
 
 
-def _perturbations_for(csv: str | os.PathLike, start: int, stop: int, seed: int, sd_deg: Mapping) -> "Any":
+def perturbations_for(csv: str | os.PathLike, start: int, stop: int, seed: int, sd_deg: Mapping) -> "Any":
     """Rows [start, stop) of the perturbation table, checked against a fresh draw."""
     import numpy as np
     import pandas as pd
@@ -440,7 +445,7 @@ def _perturbations_for(csv: str | os.PathLike, start: int, stop: int, seed: int,
     return eps
 
 
-def _perturbed_problem(cfg: Mapping, reference_h5: str | os.PathLike, *, print_level: int | None = None,
+def perturbed_problem(cfg: Mapping, reference_h5: str | os.PathLike, *, print_level: int | None = None,
                        log: Log = _stamp):
     """OP_per of a study (``cfg`` is :func:`shard_config`) around its reference, built as every
     shard job builds it (also used by :func:`solve_landing`); ``print_level`` overrides IPOPT's."""
@@ -459,22 +464,32 @@ def run_shard(out_h5: str | os.PathLike, reference_h5: str | os.PathLike, pertur
     """Solve OP_per for the landings [start, stop): OP_per is built once for the reference, then
     each landing is solved from its perturbation; a failed solve is stored with its status. Writes
     one HDF5 shard (``skiacl.study.store.write_shard``, atomic). ``cfg`` is :func:`shard_config`."""
+    from .ocp.certify import certified_result, needs_certification
     from .provenance import provenance
     from .study.store import software_versions, write_shard
 
     start, stop = int(start), int(stop)
     study = cfg["study"]
-    eps = _perturbations_for(perturbations_csv, start, stop, study["seed"], study["sd_deg"])
+    eps = perturbations_for(perturbations_csv, start, stop, study["seed"], study["sd_deg"])
     t0 = time.perf_counter()
-    problem = _perturbed_problem(cfg, reference_h5, log=log)
+    problem = perturbed_problem(cfg, reference_h5, log=log)
     log(f"OP_per built in {time.perf_counter() - t0:.1f} s; solving landings [{start}, {stop})")
     results, n = [], stop - start
-    audited, auditor = _audit_plan(cfg, problem, start, stop, log)
+    audited, audit_starts, cert, auditor = _audit_plan(cfg, problem, start, stop, log)
     for k, i in enumerate(range(start, stop)):
         res = problem.solve(eps[k], index=i)
+        solved: dict = {}
+        if cert and needs_certification(res, cert["threshold"], cert["band"], cert["uncertain"]):
+            solved = auditor.solve_results(eps[k], index=i, starts=cert["starts"])
+            res = certified_result(res, solved, cert["threshold"])
+            log(f"landing {k + 1} of {n} (global index {i}) certified: {res.certification.chosen} reported"
+                + (f"; tie {res.certification.tie}" if res.certification.tie else ""))
         rec = res.record
         if i in audited:  # the classification-stability audit: independent starts, in the attempts
-            rec.attempts = list(rec.attempts) + auditor.solve(eps[k], index=i)
+            missing = [s for s in audit_starts if s not in solved]
+            solved.update(auditor.solve_results(eps[k], index=i, starts=missing))
+            rec.attempts = list(rec.attempts) + auditor.entries(
+                {s: solved[s] for s in auditor.starts if s in audit_starts}, index=i)
         rf, fin = res.refinement, res.final
         mesh_note = ""
         if rf is not None:
@@ -495,19 +510,28 @@ def run_shard(out_h5: str | os.PathLike, reference_h5: str | os.PathLike, pertur
     return results
 
 
-def _audit_plan(cfg: Mapping, problem, start: int, stop: int, log: Log) -> tuple[set, Any]:
+def _audit_plan(cfg: Mapping, problem, start: int, stop: int, log: Log) -> tuple[set, list, dict | None, Any]:
     """The audited landings of [start, stop) (``study.audit``, :func:`skiacl.study.audit.audit_sample`)
-    and the solver of their independent starts (None when the shard has none)."""
+    with their starts, the certification settings (``study.certify`` with the threshold; None
+    when off) and one solver of every start either needs (None when neither has work here)."""
     from .study.audit import audit_sample
-    a = cfg["study"].get("audit") or {}
     study = cfg["study"]
+    a = study.get("audit") or {}
     sample = audit_sample(study["seed"], study["n"], a.get("fraction", 0.0), a.get("min_landings", 0))
     mine = {i for i in sample if start <= i < stop}
-    if not mine:
-        return set(), None
+    cert = dict(study["certify"]) if (study.get("certify") or {}).get("enabled") else None
+    audit_starts = list(a.get("starts", [])) if mine else []
+    starts = list(dict.fromkeys(audit_starts + (list(cert["starts"]) if cert else [])))
+    if not mine and not cert:
+        return set(), [], None, None
     from .ocp.audit import Auditor
-    log(f"classification-stability audit: landings {sorted(mine)} of this shard, starts {a.get('starts')}")
-    return mine, Auditor(problem.model, problem.ref, problem.s, a.get("starts", []), base=problem.base, log=log)
+    if mine:
+        log(f"classification-stability audit: landings {sorted(mine)} of this shard, starts {audit_starts}")
+    if cert:
+        log(f"certification: landings with peak in {cert['band']} x {cert['threshold']:g} N"
+            f"{' or numerically uncertain' if cert['uncertain'] else ''}, starts {cert['starts']}")
+    return mine, audit_starts, cert, Auditor(problem.model, problem.ref, problem.s, starts, base=problem.base,
+                                             log=log)
 
 
 def run_merge(shards: Sequence[str | os.PathLike], out_h5: str | os.PathLike, *, expected_config_hash: str,
@@ -572,7 +596,7 @@ def solve_landing(config: Mapping, index: int, *, variant: str = "base", results
                          f"has {ref_key(variant)}): rerun the workflow with this config first")
     csv = root / variant / "perturbations.csv"
     if csv.is_file():
-        eps = _perturbations_for(csv, index, index + 1, seed, sd)[0]
+        eps = perturbations_for(csv, index, index + 1, seed, sd)[0]
     else:
         eps = perturbation(seed, index, sd)
     stored, stored_from = None, None
@@ -587,7 +611,7 @@ def solve_landing(config: Mapping, index: int, *, variant: str = "base", results
                 break
     log(f"landing {index} of variant {variant!r}: reference {ref_h5}, perturbation (deg) "
         + ", ".join(f"{p} {v:.4g}" for p, v in zip(POSTURE, eps)))
-    problem = _perturbed_problem(cfg, ref_h5, print_level=print_level, log=log)
+    problem = perturbed_problem(cfg, ref_h5, print_level=print_level, log=log)
     log(f"solving landing {index} (IPOPT print_level {int(print_level)})")
     sys.stdout.flush()
     res = problem.solve(np.asarray(eps, float), index=index)
@@ -624,6 +648,7 @@ def run_classify(landings_h5: str | os.PathLike, reference_json: str | os.PathLi
     retried counts (retried: solved only after the homotopy fallback), every failed landing with
     its index, status, IPOPT return status and attempts (``failed_landings``), the reference's
     status, and which variant's solves were analysed)."""
+    from .study.certify import certify_summary
     from .study.classify import classify, numerical_bounds, summary
     from .study.store import content_hash, read_landings
     df = read_landings(landings_h5)
@@ -645,7 +670,9 @@ def run_classify(landings_h5: str | os.PathLike, reference_json: str | os.PathLi
               "landings_content_sha256": content_hash(landings_h5)})
     s.update(_audit_fields(df, threshold, confidence, log))
     s.update(numerical_bounds(c, s.get("audit_class_differs_indices", []), confidence))
+    s.update(certify_summary(df, threshold, confidence, s.get("audit_class_differs_indices", [])))
     log(_numerical_line(s))
+    log(_certify_line(s))
     tab = c.drop(columns=[k for k in _TIMING_COLUMNS if k in c])
     _write_csv(tab, out_csv)
     _write_json(out_json, s)
@@ -663,6 +690,20 @@ def _numerical_line(s: Mapping) -> str:
     return (f"{head}; numerical bounds {100 * s['fraction_numerical_low']:.1f}-{100 * s['fraction_numerical_high']:.1f} % "
             f"({s['n_numerically_uncertain']} landings within their numerical error of the threshold, "
             f"{s['n_uncertain_from_audit']} more from the audit; {src})")
+
+
+def _certify_line(s: Mapping) -> str:
+    """One log line: what certification did, and the fraction before it (both intervals)."""
+    if not s["n_certified"]:
+        return "certification: no landing certified (study.certify off, or none in the band)"
+    return (f"certification: {s['n_certified']} landings certified, {s['n_certify_other_solution']} reported "
+            f"from another start (lower J2), class changed on {s['n_certify_class_changed']} "
+            f"{s['certify_class_changed_indices']}, {s['n_certify_ties']} ties; before certification "
+            f"{s['certify_before_n_injury_prone']} of {s['certify_before_n_included']} injury prone, "
+            f"{100 * s['certify_before_fraction']:.1f} % (CI {100 * s['certify_before_ci_low']:.1f}-"
+            f"{100 * s['certify_before_ci_high']:.1f} %, numerical bounds "
+            f"{100 * s['certify_before_fraction_numerical_low']:.1f}-"
+            f"{100 * s['certify_before_fraction_numerical_high']:.1f} %)")
 
 
 def _audit_fields(df, threshold: float, confidence: float, log: Log) -> dict:
@@ -688,7 +729,9 @@ def read_classification(path: str | os.PathLike):
     import pandas as pd
     df = pd.read_csv(path, float_precision="round_trip")
     df["peak_leg"] = df["peak_leg"].astype(object).where(df["peak_leg"].notna(), None)
-    for col in ("included", "injury_prone"):
+    for col in ("included", "injury_prone", "certified", "certify_tie", "numerically_uncertain", "mesh_converged"):
+        if col not in df:
+            continue
         df[col] = df[col].astype(bool)
     for col in ("status", "return_status", "attempts"):
         df[col] = df[col].fillna("").astype(str)
@@ -709,6 +752,10 @@ def run_statistics(classification_csv: str | os.PathLike, recording_json: str | 
                                 "peak ACL force."}
     paths = write_tables(df, outdir, digits=int(digits), captions=captions)
     log(exclusion_note(df))
+    if "certified" in df and df["certified"].astype(bool).any():
+        cert = df[df["certified"].astype(bool)]
+        log(f"the tables use the certified solution of {len(cert)} landings near the threshold (the lowest J2 "
+            f"over the audit's starts): indices {', '.join(map(str, cert['index'].astype(int)))}")
     log(f"wrote {', '.join(sorted(paths))} to {outdir}")
     return paths
 
@@ -782,6 +829,12 @@ def run_fig_peak_histograms(classification_csv, summary_json, recording_json, ou
             numbers["n_numerically_uncertain"] = int(s["n_numerically_uncertain"])
         else:
             numbers["no_mesh_error"] = True
+    if s.get("n_certified") and "fraction" in numbers:
+        numbers.update(n_certified=int(s["n_certified"]), n_certify_class_changed=int(s["n_certify_class_changed"]),
+                       n_certify_ties=int(s["n_certify_ties"]),
+                       certify_before_fraction=float(s["certify_before_fraction"]),
+                       certify_before_fraction_numerical_low=float(s["certify_before_fraction_numerical_low"]),
+                       certify_before_fraction_numerical_high=float(s["certify_before_fraction_numerical_high"]))
     _save(fig, out_pdf, caption_txt, caption("peak_histograms", synthetic, **numbers), dpi, log)
 
 

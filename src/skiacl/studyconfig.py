@@ -150,18 +150,29 @@ def _shard_jobs(n: _Setting, size: _Setting, limit: int, source_name: str) -> st
             f"most {limit} (raise {size.key} to at least {-(-int(n.value) // limit)})")
 
 
+def _band_problem(band: _Setting, source_name: str) -> str | None:
+    """The problem line when ``study.certify.band`` is not [lo, hi] with lo <= 1 <= hi."""
+    v = band.value
+    if not (isinstance(v, list) and len(v) == 2 and all(_is_number(x) for x in v)) or v[0] <= 1.0 <= v[1]:
+        return None
+    return (f"{band.where or source_name}: {band.key} = {v!r}: expected [lo, hi] with lo <= 1 <= hi "
+            "(ratios of the deciding peak to the threshold: the band must hold the threshold)")
+
+
 def _scope_problems(get: Callable[[tuple], _Setting], schema: dict, source_name: str) -> list[tuple[str, tuple[_Setting, ...]]]:
     """Contradictory keys of one variant's config, each with the settings it involves;
     ``get(path)`` gives the :class:`_Setting` of a key path."""
     min_step, initial = get(("ocp", "continuation", "min_step")), get(("ocp", "continuation", "initial_step"))
     fine, coarse = get(("ocp", "mesh_fine_step")), get(("ocp", "mesh_step"))
     n, size = get(("study", "n")), get(("study", "shard_size"))
+    band = get(("study", "certify", "band"))
     limit = schema["properties"]["study"]["properties"]["shard_size"].get("x-max-shard-jobs")
     found = [
         (_compare(min_step, "<=", initial, source_name), (min_step, initial)),
         (_compare(fine, "<", coarse, source_name, "the graded mesh refines the touchdown window only "
                   "with a smaller step (any smaller step: it need not divide the mesh step)"), (fine, coarse)),
         (_shard_jobs(n, size, int(limit), source_name) if limit is not None else None, (n, size)),
+        (_band_problem(band, source_name), (band,)),
     ]
     return [(line, keys) for line, keys in found if line]
 
@@ -171,7 +182,8 @@ def cross_key_problems(cfg: Any, source_name: str, files: Sequence[str | os.Path
     """Values that contradict each other, in the merged config (defaults filled in) and in each
     sweep variant (its ``ocp``/``study`` merged over the base's): ``ocp.continuation.min_step``
     above ``initial_step``, ``ocp.mesh_fine_step`` not below ``ocp.mesh_step``, more shard jobs
-    (ceil(n / shard_size)) than the schema's ``x-max-shard-jobs``. Each line names both keys and
+    (ceil(n / shard_size)) than the schema's ``x-max-shard-jobs``, a ``study.certify.band`` that
+    does not hold the threshold. Each line names both keys and
     values and the file that sets them (``files``: the config files merged into ``cfg``, in order)."""
     from .config import _load_schema
     from .pipeline import VARIANT_KEYS, deep_merge

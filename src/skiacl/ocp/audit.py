@@ -24,9 +24,10 @@ import numpy as np
 
 from .settings import OcpSettings
 
-__all__ = ["AUDIT_STARTS", "start_settings", "audit_entry", "Auditor"]
+__all__ = ["AUDIT_STARTS", "SAME_J2", "start_settings", "audit_entry", "Auditor"]
 
 AUDIT_STARTS = ("kinematic", "reference", "adaptive")
+SAME_J2 = 1e-3  # two J2 values closer than this (relative) are one optimum to IPOPT's tolerance
 Log = Callable[[str], None]
 
 
@@ -83,13 +84,25 @@ class Auditor:
             self._problems[start] = PerturbedProblem(self.model, self.ref, ss, log=self.log, base=base)
         return self._problems[start]
 
-    def solve(self, eps_deg: np.ndarray, index: int = -1) -> list[str]:
-        """The ``attempts`` entries of every start for one landing (eps in deg, POSTURE order)."""
+    def solve_results(self, eps_deg: np.ndarray, index: int = -1, starts: Sequence[str] | None = None) -> dict:
+        """Start name -> LandingResult of one landing (eps in deg, POSTURE order), for ``starts``
+        (default: all of this auditor's; a start that repeats the study's path is skipped)."""
+        out = {}
+        for st in (self.starts if starts is None else [s for s in starts if s in self.starts]):
+            out[st] = self.problem(st).solve(np.asarray(eps_deg, float), index=index)
+        return out
+
+    def entries(self, results: dict, index: int = -1) -> list[str]:
+        """The ``attempts`` entries of solved starts (name -> LandingResult), compared on each
+        start's reported solution (its last refinement level, like the landing's)."""
         out = []
-        for st in self.starts:
-            res = self.problem(st).solve(np.asarray(eps_deg, float), index=index)
-            rec = copy.copy(res.final)  # with refinement: compared on its last level, like the landing
+        for st, res in results.items():
+            rec = copy.copy(res.final)
             rec.iterations = res.iterations
             out.append(audit_entry(st, rec))
             self.log(f"audit of landing {index}, start {st}: {out[-1]}")
         return out
+
+    def solve(self, eps_deg: np.ndarray, index: int = -1) -> list[str]:
+        """The ``attempts`` entries of every start for one landing (eps in deg, POSTURE order)."""
+        return self.entries(self.solve_results(eps_deg, index), index)

@@ -439,6 +439,7 @@ class LandingResult:
     eps_deg: np.ndarray
     record: SolveRecord
     refinement: object = None  # skiacl.ocp.refine.Refinement (ocp.refinement enabled), else None
+    certification: object = None  # skiacl.ocp.certify.Choice (the landing was certified), else None
 
     @property
     def final(self) -> SolveRecord:

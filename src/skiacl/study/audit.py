@@ -19,13 +19,13 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from ..ocp.audit import SAME_J2  # two J2 closer than this (relative) are one optimum
+
 __all__ = ["audit_sample", "parse_audit", "audit_records", "audit_summary"]
 
 _ENTRY = re.compile(r"^audit_(?P<start>[a-z_]+):(?P<status>[a-z]+):J2=(?P<j2>[^:]+):acl=(?P<r>[^/]+)/(?P<l>[^:]+)"
                     r":it=(?P<it>-?\d+)$")
 OK = ("converged", "acceptable")
-# two J2 values closer than this (relative) are the same optimum to IPOPT's tolerance
-SAME_J2 = 1e-3
 
 
 def audit_sample(seed: int, n: int, fraction: float, min_landings: int) -> list[int]:

@@ -31,7 +31,8 @@ def classify(df: pd.DataFrame, threshold: float = 2000.0) -> pd.DataFrame:
       between mesh levels, ``ocp.refinement``; NaN without one);
     - ``numerically_uncertain`` (bool): included, and the class could flip with each knee's peak
       anywhere within its error (:func:`skiacl.ocp.refine.numerically_uncertain`), or, in a
-      refined study, the landing has no error estimate.
+      refined study, the landing has no error estimate, or its certification found a tie
+      (``certify_tie``, :mod:`skiacl.ocp.certify`).
 
     Raises ``ValueError`` if an included landing has a non-finite peak (that would be a bug
     upstream, not a result).
@@ -63,8 +64,10 @@ def classify(df: pd.DataFrame, threshold: float = 2000.0) -> pd.DataFrame:
     else:
         known = flip = np.zeros(len(out), bool)
         out["peak_acl_error"] = np.nan
-    # in a refined study a landing without an error estimate (its refinement failed) is uncertain
-    out["numerically_uncertain"] = included & (flip | (refined & ~known))
+    # in a refined study a landing without an error estimate (its refinement failed) is uncertain;
+    # so is a certified landing whose solutions tie in J2 and differ in class (skiacl.ocp.certify)
+    tie = out["certify_tie"].to_numpy(bool) if "certify_tie" in out else np.zeros(len(out), bool)
+    out["numerically_uncertain"] = included & (flip | (refined & ~known) | tie)
     return out
 
 

@@ -537,6 +537,13 @@ _CAPTIONS: dict = {
         ("The peaks carry no mesh-error estimate (ocp.refinement off): the numerical bounds hold only the "
          "{n_uncertain_from_audit} landings whose class differs between solver starts (the audit).",
          ("no_mesh_error", "n_uncertain_from_audit")),
+        ("{n_certified} landings near the threshold were certified (study.certify: solved again from the audit's "
+         "starts, the lowest-J2 solution reported); that changed the class of {n_certify_class_changed}, and "
+         "{n_certify_ties} tie in J2 with solutions of the other class (counted in the numerical bounds). Before "
+         "certification: {certify_before_fraction_pct:.1f} %, numerical bounds "
+         "{certify_before_fraction_numerical_low_pct:.1f}–{certify_before_fraction_numerical_high_pct:.1f} %.",
+         ("n_certified", "n_certify_class_changed", "n_certify_ties", "certify_before_fraction",
+          "certify_before_fraction_numerical_low", "certify_before_fraction_numerical_high")),
     ],
     "posture_boxplots": [
         ("Figure 3a/b. Trunk orientation and hip, knee and ankle angles at initial ground contact of the leg "
@@ -623,7 +630,9 @@ def caption(kind: str, synthetic: bool, **numbers) -> str:
     if unknown:
         raise TypeError(f"caption({kind!r}): unknown number(s) {sorted(unknown)}; accepted {sorted(accepted)}")
     vals = dict(numbers)
-    for k in ("fraction", "ci_low", "ci_high", "confidence", "fraction_numerical_low", "fraction_numerical_high"):
+    for k in ("fraction", "ci_low", "ci_high", "confidence", "fraction_numerical_low", "fraction_numerical_high",
+              "certify_before_fraction", "certify_before_fraction_numerical_low",
+              "certify_before_fraction_numerical_high"):
         if k in vals:
             vals[f"{k}_pct"] = 100.0 * float(vals[k])
     for k in ("time_r", "time_l"):

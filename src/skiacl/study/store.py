@@ -27,6 +27,9 @@ refinement datasets, are still read)::
         objective_error       (n,)       float64  the same for J2
         study_mesh_peak_acl   (n, 2)     float64  peak ACL force on the study mesh (level 0), N
         study_mesh_objective  (n,)       float64  J2 on the study mesh
+        certified             (n,)       int64    1 if the landing was certified (study.certify): the
+                                                  lowest-J2 of its path and the starts is reported
+        certify_tie           (n,)       int64    1 if two of those solutions tie in J2, differ in class
 
 With refinement (``ocp.refinement``) ``peak_acl``, ``peak_time_after_igc``, ``igc_posture``,
 ``touchdown`` and ``objective`` are the last successful level's, ``iterations`` counts every
@@ -91,8 +94,8 @@ __all__ = ["FORMAT", "FORMAT_VERSION", "StoreError", "write_shard", "read_landin
            "read_provenance", "merge_shards", "content_hash", "verify_content", "canonical_json", "software_versions"]
 
 FORMAT = "skiacl-landings"
-FORMAT_VERSION = 2
-READABLE_VERSIONS = (1, 2)
+FORMAT_VERSION = 3
+READABLE_VERSIONS = (1, 2, 3)
 SIDES = ("r", "l")
 RESERVED = ("format", "format_version", "index_start", "index_stop", "n_landings", "created",
             "merged_from", "merged_differing", "content_sha256")
@@ -102,10 +105,12 @@ STR = h5py.string_dtype("utf-8")
 _SCALARS = {"iterations": ("int64", "1"), "objective": ("float64", "1"), "max_violation": ("float64", "1"),
             "bound_violation": ("float64", "1"), "touchdown": ("float64", "s")}
 _STRINGS = ("status", "return_status", "attempts")
-# refinement datasets of /landings (format version 2): name -> (trailing shape, dtype, units, fill)
+# datasets of /landings that older files lack, filled on reading: refinement (format version 2),
+# certification (version 3); name -> (trailing shape, dtype, units, fill)
 _REFINE = {"mesh_levels": ((), "int64", "1", 0), "mesh_converged": ((), "int64", "1", 0),
            "peak_acl_error": ((2,), "float64", "N", np.nan), "objective_error": ((), "float64", "1", np.nan),
-           "study_mesh_peak_acl": ((2,), "float64", "N", np.nan), "study_mesh_objective": ((), "float64", "1", np.nan)}
+           "study_mesh_peak_acl": ((2,), "float64", "N", np.nan), "study_mesh_objective": ((), "float64", "1", np.nan),
+           "certified": ((), "int64", "1", 0), "certify_tie": ((), "int64", "1", 0)}
 _TRAJ = {"X": "model state units (m, rad, m/s, rad/s, m, activation)", "U": "1 (excitation)",
          "acl": "N", "binding_force": "N"}
 
@@ -236,6 +241,10 @@ def _results_block(results: Sequence) -> tuple[np.ndarray, dict]:
             b["mesh_converged"][j] = int(bool(ref.converged))
             b["peak_acl_error"][j] = np.asarray(ref.peak_error, dtype=float)
             b["objective_error"][j] = float(ref.j2_error)
+        cert = getattr(res, "certification", None)
+        if cert is not None:
+            b["certified"][j] = 1
+            b["certify_tie"][j] = int(bool(cert.tie))
         if fin is not rec:
             m = fin.X.shape[1]
             rb = b["refined"]
@@ -497,7 +506,8 @@ def read_landings(path: str | os.PathLike) -> pd.DataFrame:
     peak_time_r, peak_time_l (s after IGC), igc_<posture> (deg), wall_seconds (s), attempts, and
     the refinement's mesh_levels, mesh_converged (bool), peak_error_r, peak_error_l (N),
     objective_error, study_mesh_peak_acl_r/_l (N) and study_mesh_objective (NaN / 0 / False in
-    version 1 files and without refinement)."""
+    version 1 files and without refinement), and certified, certify_tie (False before version 3
+    and for landings not certified)."""
     with _reading(path) as f:
         g = f["landings"]
         idx = g["index"][()]
@@ -530,6 +540,8 @@ def read_landings(path: str | os.PathLike) -> pd.DataFrame:
         for j, s in enumerate(SIDES):
             cols[f"study_mesh_peak_acl_{s}"] = ref["study_mesh_peak_acl"][:, j]
         cols["study_mesh_objective"] = ref["study_mesh_objective"]
+        cols["certified"] = ref["certified"].astype(bool)
+        cols["certify_tie"] = ref["certify_tie"].astype(bool)
     return pd.DataFrame(cols)
 
 

@@ -1,0 +1,228 @@
+"""Certification (study.certify): which landings are solved again, which solution is reported, the
+tie, what the store and the summary keep, and that run_shard certifies per landing (identical
+results for any shard size). The solves are stand-ins here; one real certification of a landing
+on the CI-sized mesh is in tests/test_ocp_audit.py."""
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from skiacl import pipeline
+from skiacl.ocp.certify import SAME_J2, Choice, certified_result, choose, in_band, needs_certification
+from skiacl.study.certify import before_table, certify_summary, parse_certify
+from skiacl.study.classify import classify, clopper_pearson, numerical_bounds, summary
+from skiacl.study.store import content_hash, merge_shards, read_landings, write_shard
+from study_fakes import fake_refined, fake_result
+
+T = 2000.0
+PROV = {"config": "{}", "config_hash": "c0", "root_seed": 1}
+
+
+def landing(index: int, peak: float, j2: float, status: str = "converged", other: float = 100.0,
+            iterations: int = 50, refined: bool = False):
+    """A fake LandingResult whose reported deciding peak is ``peak`` N (the other knee ``other``),
+    J2 ``j2`` and status ``status``; with ``refined``, on a refinement level with errors."""
+    r = fake_refined(index) if refined else fake_result(index)
+    fin = r.final
+    fin.analysis.peak_acl[:] = [peak, other]
+    fin.objective, fin.status = j2, status
+    r.record.status, r.record.iterations = status, iterations
+    if status == "failed":
+        r.record.return_status = "Infeasible_Problem_Detected"
+    return r
+
+
+# ----------------------------------------------------------------------------- the choice
+def test_band_edges_are_inclusive():
+    assert in_band([1600.0, 10.0], T, [0.8, 1.25]) and in_band([10.0, 2500.0], T, [0.8, 1.25])
+    assert not in_band([1599.0, 10.0], T, [0.8, 1.25]) and not in_band([2501.0, 0.0], T, [0.8, 1.25])
+    assert not in_band([np.nan, np.nan], T, [0.0, 10.0])
+
+
+def test_choose_keeps_the_branch_unless_a_start_is_clearly_lower():
+    # a start lower by less than the tolerance does not replace the branch
+    c = choose({"branch": ("converged", 0.1, 2100.0), "reference": ("converged", 0.1 * (1 - SAME_J2 / 2), 2150.0)}, T)
+    assert c == Choice("branch", [])
+    # the lowest J2 of all converged starts, not the first that beats the branch
+    c = choose({"branch": ("converged", 0.1, 2100.0), "reference": ("converged", 0.09, 1500.0),
+                "adaptive": ("acceptable", 0.085, 1400.0), "kinematic": ("failed", 0.01, 0.0)}, T)
+    assert c.chosen == "adaptive" and c.tie == []
+    # a failed branch is replaced by any converged start
+    assert choose({"branch": ("failed", np.nan, np.nan), "adaptive": ("converged", 0.2, 300.0)}, T).chosen == "adaptive"
+    assert choose({"branch": ("failed", np.nan, np.nan), "adaptive": ("failed", np.nan, np.nan)}, T).chosen == "branch"
+
+
+def test_a_tie_of_j2_across_the_threshold_is_flagged():
+    """Two solutions within SAME_J2 of the lowest J2 with peaks on either side of T: a tie."""
+    c = choose({"branch": ("converged", 0.0234, 1851.0), "adaptive": ("converged", 0.0234 * (1 + SAME_J2 / 3), 2026.0),
+                "reference": ("converged", 0.03, 2500.0)}, T)
+    assert c.chosen == "branch" and c.tie == ["branch", "adaptive"]
+    # equal J2 and the same class: no tie
+    assert choose({"branch": ("converged", 0.05, 2100.0), "adaptive": ("converged", 0.05, 2200.0)}, T).tie == []
+
+
+def test_which_landings_are_certified():
+    assert needs_certification(landing(0, 2100.0, 0.1), T, [0.8, 1.25])
+    assert not needs_certification(landing(0, 3000.0, 0.1), T, [0.8, 1.25])
+    assert not needs_certification(landing(0, 2100.0, 0.1, status="failed"), T, [0.8, 1.25])  # excluded anyway
+    # outside the band, but its class could flip within its mesh error (uncertain on)
+    r = landing(0, 2700.0, 0.1, refined=True)
+    r.refinement.peak_error = (800.0, 5.0)
+    assert needs_certification(r, T, [0.8, 1.25], uncertain=True)
+    assert not needs_certification(r, T, [0.8, 1.25], uncertain=False)
+
+
+def test_certified_result_keeps_every_solution_and_its_cost():
+    branch = landing(3, 2100.0, 0.10, iterations=200)
+    starts = {"reference": landing(3, 900.0, 0.08, iterations=400), "adaptive": landing(3, 0.0, np.nan, "failed", iterations=30)}
+    out = certified_result(branch, starts, T)
+    assert out.certification == Choice("reference", [])
+    assert out.index == 3 and np.array_equal(out.eps_deg, branch.eps_deg)
+    assert out.final.analysis.peak_acl[0] == 900.0 and out.final.objective == 0.08
+    assert out.iterations == 200 + 400 + 30  # every solve's IPOPT iterations
+    sols, chosen = parse_certify(";".join(out.record.attempts))
+    assert chosen == "reference" and list(sols) == ["branch", "reference", "adaptive"]
+    assert sols["branch"]["peak_acl_r"] == 2100.0 and sols["branch"]["j2"] == 0.10
+    assert sols["adaptive"]["status"] == "failed"
+    assert out.record.attempts[0] == branch.record.attempts[0]  # the landing's own path first
+    assert branch.record.attempts == ["warm_start:Solve_Succeeded"]  # the inputs are not modified
+
+
+# ----------------------------------------------------------------------------- store and summary
+def _certified_study(tmp_path):
+    res = [landing(0, 2100.0, 0.10), landing(1, 500.0, 0.2), landing(2, 1900.0, 0.05), landing(3, 2600.0, 0.3)]
+    res[0] = certified_result(res[0], {"reference": landing(0, 900.0, 0.08)}, T)  # class changes
+    tie = landing(2, 2050.0, 0.05 * (1 + SAME_J2 / 4))
+    res[2] = certified_result(res[2], {"adaptive": tie}, T)  # a tie: kept, flagged
+    p = write_shard(tmp_path / "s.h5", res, PROV, index_range=(0, 4))
+    return read_landings(p)
+
+
+def test_store_summary_and_bounds_of_a_certified_study(tmp_path):
+    df = _certified_study(tmp_path)
+    assert df["certified"].tolist() == [True, False, True, False]
+    assert df["certify_tie"].tolist() == [False, False, True, False]
+    c = classify(df, T)
+    assert c["numerically_uncertain"].tolist() == [False, False, True, False]  # the tie
+    before = before_table(df)
+    assert before.loc[0, "peak_acl_r"] == 2100.0 and before.loc[0, "objective"] == 0.10
+    assert before["certify_tie"].tolist() == [False] * 4
+    s = certify_summary(df, T, 0.95)
+    assert s["n_certified"] == 2 and s["certified_indices"] == [0, 2]
+    assert s["certify_other_solution_indices"] == [0] and s["certify_class_changed_indices"] == [0]
+    assert s["certify_tie_indices"] == [2]
+    # before: landings 0 and 3 injury prone (2 of 4); after: landing 3 only, landing 2 uncertain
+    assert (s["certify_before_n_injury_prone"], s["certify_before_n_included"]) == (2, 4)
+    assert (s["certify_before_fraction"], s["certify_before_ci_low"], s["certify_before_ci_high"]) == \
+        clopper_pearson(2, 4, 0.95)
+    after = summary(df, T, 0.95)
+    assert after["n_injury_prone"] == 1
+    nb = numerical_bounds(c, (), 0.95)
+    assert (nb["n_injury_prone_numerical_low"], nb["n_injury_prone_numerical_high"]) == (1, 2)
+    assert s["certify_before_fraction_numerical_low"] == s["certify_before_fraction_numerical_high"] == 0.5
+
+
+def test_a_certified_landing_without_its_branch_entry_is_refused(tmp_path):
+    df = _certified_study(tmp_path)
+    df.loc[0, "attempts"] = "warm_start:Solve_Succeeded;certified:reference"
+    with pytest.raises(ValueError, match="landing 0: certified, but its attempts hold no certify_branch"):
+        before_table(df)
+
+
+# ----------------------------------------------------------------------------- run_shard
+PEAKS = {0: 2100.0, 1: 500.0, 2: 1700.0, 3: 9000.0, 4: 2400.0}  # N, the study path's deciding peaks
+BAND = [0.8, 1.25]  # landings 0, 2 and 4 are in it
+
+
+class _Problem:
+    """Stands in for OP_per: landing i's branch solution has the deciding peak PEAKS[i]."""
+
+    model = ref = s = base = None
+
+    def solve(self, eps, index=-1):
+        return landing(index, PEAKS[index], 0.1 + 0.01 * index)
+
+
+class _Auditor:
+    """Stands in for the audit's starts: 'reference' finds a 20 % lower J2 with half the peak."""
+
+    calls: list = []
+
+    def __init__(self, model, ref, s, starts, base=None, log=None):
+        self.starts = list(starts)
+
+    def solve_results(self, eps, index=-1, starts=None):
+        _Auditor.calls.append((index, tuple(starts)))
+        return {st: landing(index, PEAKS[index] / 2, (0.1 + 0.01 * index) * (0.8 if st == "reference" else 1.1))
+                for st in starts}
+
+    def entries(self, results, index=-1):
+        return [f"audit_{k}:x" for k in results]
+
+
+def _shard_config(n=5):
+    return {"model_hash": "m", "study": {"n": n, "seed": 3, "sd_deg": {}, "audit": {"fraction": 0.0},
+                                         "certify": {"enabled": True, "band": BAND, "uncertain": True,
+                                                     "starts": ["reference", "adaptive"], "threshold": T}}}
+
+
+@pytest.fixture
+def fake_solves(monkeypatch, tmp_path):
+    import skiacl.ocp.audit as audit_mod
+    monkeypatch.setattr(pipeline, "perturbed_problem", lambda cfg, ref, **k: _Problem())
+    monkeypatch.setattr(pipeline, "perturbations_for", lambda csv, a, b, *r: np.zeros((b - a, 7)))
+    monkeypatch.setattr(audit_mod, "Auditor", _Auditor)
+    _Auditor.calls = []
+    ref = tmp_path / "reference.h5"
+    ref.write_bytes(b"stand-in reference")
+    return ref
+
+
+def test_run_shard_certifies_only_the_landings_in_the_band(fake_solves, tmp_path):
+    lines = []
+    res = pipeline.run_shard(tmp_path / "all.h5", fake_solves, "p.csv", _shard_config(), start=0, stop=5,
+                             log=lines.append)
+    assert [i for i, _ in _Auditor.calls] == [0, 2, 4]  # in the band; 1 and 3 are not solved again
+    assert all(st == ("reference", "adaptive") for _, st in _Auditor.calls)
+    assert [r.certification is not None for r in res] == [True, False, True, False, True]
+    assert all(r.certification.chosen == "reference" for r in res if r.certification)
+    df = read_landings(tmp_path / "all.h5")
+    assert df["certified"].tolist() == [True, False, True, False, True]
+    assert df.loc[0, "peak_acl_r"] == 1050.0 and df.loc[1, "peak_acl_r"] == 500.0
+    assert "certify_" not in df.loc[1, "attempts"]
+    assert any("certification: landings with peak in [0.8, 1.25]" in m for m in lines)
+
+
+def test_run_shard_results_do_not_depend_on_the_shard_size(fake_solves, tmp_path):
+    cfg = _shard_config()
+    pipeline.run_shard(tmp_path / "one.h5", fake_solves, "p.csv", cfg, start=0, stop=5, log=lambda m: None)
+    parts = []
+    for a, b in ((0, 2), (2, 3), (3, 5)):
+        parts.append(tmp_path / f"s{a}.h5")
+        pipeline.run_shard(parts[-1], fake_solves, "p.csv", cfg, start=a, stop=b, log=lambda m: None)
+    merge_shards(parts, tmp_path / "merged.h5", expected_config_hash=None, expected_range=(0, 5))
+    assert content_hash(tmp_path / "merged.h5") == content_hash(tmp_path / "one.h5")
+
+
+def test_shard_config_carries_certification_and_the_threshold_only_when_on():
+    from skiacl.studyconfig import load_study_config
+    cfg = load_study_config(None)
+    on = pipeline.shard_config(cfg, "m", "v")
+    assert on["study"]["certify"]["threshold"] == cfg["study"]["threshold"]
+    off = copy.deepcopy(cfg)
+    off["study"]["certify"]["enabled"] = False
+    off2 = copy.deepcopy(off)
+    off2["study"]["threshold"] = 1000.0
+    assert "certify" not in pipeline.shard_config(off, "m", "v")["study"]
+    assert pipeline.shard_config(off, "m", "v") == pipeline.shard_config(off2, "m", "v")  # re-solves nothing
+
+
+def test_config_refuses_a_band_without_the_threshold(tmp_path):
+    from skiacl.config import ConfigError
+    from skiacl.studyconfig import load_study_config
+    with pytest.raises(ConfigError, match=r"study\.certify\.band = \[1\.1, 2\.0\]: expected \[lo, hi\] with lo <= 1 <= hi"):
+        load_study_config(None, overrides={"study": {"certify": {"band": [1.1, 2.0]}}})
+    with pytest.raises(ConfigError, match=r"study\.certify\.starts"):
+        load_study_config(None, overrides={"study": {"certify": {"starts": []}}})
