@@ -68,21 +68,22 @@ class Analysis:
     peak_time_after_igc: np.ndarray  # (2,) s
 
 
-def analyse(model: SkierModel, mesh: Mesh, X: np.ndarray, threshold: float) -> Analysis:
-    """ACL forces, touchdown / initial ground contact, IGC posture and peaks of a trajectory."""
+def analyse(model: SkierModel, mesh: Mesh, X: np.ndarray, touchdown_threshold: float) -> Analysis:
+    """ACL forces, touchdown / initial ground contact (the first time a binding segment's normal
+    force exceeds ``touchdown_threshold`` N), IGC posture and peaks of a trajectory."""
     Xm, Xd = midpoint_derivatives(X, mesh)
     acl = np.array(model.acl_forces.map(mesh.n)(Xm, Xd))
     fb = np.array(model.binding_normal_force.map(mesh.n + 1)(X))
     t = mesh.nodes
     td = np.nan
-    above = np.max(fb, axis=0) > threshold
+    above = np.max(fb, axis=0) > touchdown_threshold
     if above.any():
         k = int(np.argmax(above))
         if k == 0:
             td = t[0]
         else:
             f0, f1 = np.max(fb[:, k - 1]), np.max(fb[:, k])
-            td = t[k - 1] + (threshold - f0) / (f1 - f0) * mesh.steps[k - 1]
+            td = t[k - 1] + (touchdown_threshold - f0) / (f1 - f0) * mesh.steps[k - 1]
     if np.isfinite(td):
         q_igc = np.array([np.interp(td, t, X[i]) for i in range(model.nq)])
         posture = model.reporting_angles(q_igc)
@@ -222,7 +223,7 @@ class SolveRecord:
         return self.status in ("converged", "acceptable")
 
 
-def _record(tr: Transcription, sol: dict, lbx, ubx, threshold: float, attempts: list) -> SolveRecord:
+def _record(tr: Transcription, sol: dict, lbx, ubx, touchdown_threshold: float, attempts: list) -> SolveRecord:
     X, U = tr.unpack(sol["z"])
     viol = max_dynamics_violation(tr.model, tr.mesh, X, U)
     bviol = float(max(np.max(lbx - sol["z"]), np.max(sol["z"] - ubx), 0.0))
@@ -232,7 +233,7 @@ def _record(tr: Transcription, sol: dict, lbx, ubx, threshold: float, attempts: 
         status = "failed"
     return SolveRecord(status, str(stats.get("return_status", "")), int(stats.get("iter_count", -1)), sol["f"],
                        viol, bviol, sol["wall"], _timing_split(stats, sol["wall"]), tr.mesh.nodes, X, U,
-                       analyse(tr.model, tr.mesh, X, threshold), attempts)
+                       analyse(tr.model, tr.mesh, X, touchdown_threshold), attempts)
 
 
 # ---------------------------------------------------------------------------------- OP_ref
