@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 import sys
 
+import numpy as np
 import pytest
 
 from skiacl.config import REPO_ROOT
@@ -69,3 +70,57 @@ def test_audit_benchmark_figures_follow_from_its_records():
     cost = d["lowest_j2_over_starts"]
     total = sum(r["branch"]["cpu_seconds"] + sum(e["cpu_seconds"] for e in r["starts"]) for r in recs)
     assert cost["cpu_seconds_total_all_starts"] == pytest.approx(total)
+
+
+def _check_loss(y, fit, q):
+    r = y - fit
+    return float(np.sum(np.where(r > 0, q * r, (q - 1.0) * r)))
+
+
+def test_certify_band_envelope_is_the_regression_quantile():
+    """bench/certify_band.py's envelope is the q regression quantile of |dP| on P: at most
+    (1 - q) n points lie strictly above it and at most q n strictly below (Koenker & Bassett 1978,
+    Theorem 3.4, for any optimal vertex, so it holds whichever optimum the LP solver returns);
+    its check loss is no larger than that of nearby lines; the band is where |P - T| <= a + b P."""
+    from certify_band import QUANTILE, band_of, envelope
+    rng = np.random.default_rng(5)
+    p = rng.uniform(0.0, 4000.0, 150)
+    d = rng.normal(0.0, 1.0, 150) * (100.0 + 0.15 * p)
+    a, b = envelope(p, d)
+    y, fit = np.abs(d), a + b * p
+    above, below = int(np.sum(y > fit * (1 + 1e-9) + 1e-9)), int(np.sum(y < fit * (1 - 1e-9) - 1e-9))
+    assert above <= (1 - QUANTILE) * len(p) and below <= QUANTILE * len(p)
+    best = _check_loss(y, fit, QUANTILE)
+    for da, db in ((5.0, 0.0), (-5.0, 0.0), (0.0, 0.002), (0.0, -0.002)):
+        if a + da >= 0 and b + db >= 0:
+            assert best <= _check_loss(y, (a + da) + (b + db) * p, QUANTILE) + 1e-9
+    T = 2000.0
+    lo, hi = band_of(a, b, T)
+    for ratio in (lo, hi):
+        assert abs(ratio * T - T) == pytest.approx(a + b * ratio * T, rel=1e-12)
+    assert lo < 1.0 < hi and band_of(a, 1.0, T)[1] == float("inf")
+
+
+def test_certify_band_result_follows_from_its_records():
+    """bench/results/certify_band.json: its counts follow from its records, and its band from its
+    envelope (band_of)."""
+    from certify_band import band_of
+    path = REPO_ROOT / "bench" / "results" / "certify_band.json"
+    d = json.loads(path.read_text())
+    cmp_ = [r for r in d["records"] if r["compared"]]
+    assert d["n_compared"] == len(cmp_)
+    assert d["n_class_changed"] == sum(r["class_changed"] for r in cmp_)
+    assert d["n_branch_not_lowest"] == sum(r["lowest"] != "branch" for r in cmp_)
+    for r in cmp_:
+        assert r["delta"] == pytest.approx(r["peak_lowest"] - r["peak_branch"])
+        assert r["class_changed"] == ((r["peak_branch"] > d["threshold_n"]) != (r["peak_lowest"] > d["threshold_n"]))
+    assert d["band"] == pytest.approx(list(band_of(d["envelope"]["a_n"], d["envelope"]["b"], d["threshold_n"])))
+
+
+def test_default_certification_band_holds_the_measured_band():
+    """study.certify.band's default is the measured band rounded outwards (at most 0.01 wider
+    at each edge): a new measurement must come with a new default."""
+    from skiacl.studyconfig import load_study_config
+    lo, hi = load_study_config(None)["study"]["certify"]["band"]
+    mlo, mhi = json.loads((REPO_ROOT / "bench" / "results" / "certify_band.json").read_text())["band"]
+    assert mlo - 0.01 <= lo <= mlo and mhi <= hi <= mhi + 0.01
