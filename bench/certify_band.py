@@ -151,6 +151,7 @@ def _branch(row) -> dict:
 def landing_records(study: Path, size: int, records: Path) -> tuple[list[dict], dict]:
     """Per landing of the sample with a converged branch: the branch, the starts and the lowest-J2
     solution (audit rule), its peak change and class change; and the study's config."""
+    from skiacl.ocp.certify import choose
     from skiacl.study.audit import parse_audit
     from skiacl.study.store import read_landings
 
@@ -181,7 +182,6 @@ def landing_records(study: Path, size: int, records: Path) -> tuple[list[dict], 
         if b["status"] not in OK:
             out.append({"index": int(i), "branch": b, "starts": starts, "compared": False})
             continue
-        from skiacl.ocp.certify import choose
         by = {"branch": b, **{s["start"]: s for s in starts}}
         choice = choose({n: (e["status"], float(e["j2"]), max(e["peak_acl"])) for n, e in by.items()}, T)
         best = by[choice.chosen]
