@@ -20,9 +20,11 @@ study:
   n: 3
   shard_size: 2
   audit: {fraction: 0.0, min_landings: 0}  # off: the audit is tested in tests/test_ocp_audit.py
-  # off: with it on, the threshold decides which landings are certified, so the low_threshold
-  # variant below would solve its landings again instead of reusing base's. Certification is
-  # tested in tests/test_certify.py (run_shard, store, summary) and tests/test_ocp_audit.py (a real one)
+  # off: with it on, the low_threshold variant below would certify (and merge) base's solves for
+  # its own threshold, and the tests that doctor base's landings.h5 rely on both variants sharing
+  # it. Certification is tested in tests/test_certify.py (run_certify, store, summary),
+  # tests/test_ocp_audit.py (a real one) and tests/test_workflow_e2e.py (the certify rule over
+  # this study's shards)
   certify: {enabled: false}
 
 # Short, small animations (12 frames): the tests count frames, they do not watch them.

@@ -1,10 +1,11 @@
 """Certification (study.certify): which landings are solved again, which solution is reported, the
-tie, what the store and the summary keep, and that run_shard certifies per landing (identical
-results for any shard size). The solves are stand-ins here; one real certification of a landing
+tie, what the store and the summary keep, and that the certify job (run_certify) works per
+landing on a stored shard (identical results for any shard size). The solves are stand-ins here; one real certification of a landing
 on the CI-sized mesh is in tests/test_ocp_audit.py."""
 from __future__ import annotations
 
 import copy
+import json
 
 import numpy as np
 import pytest
@@ -13,7 +14,8 @@ from skiacl import pipeline
 from skiacl.ocp.certify import SAME_J2, Choice, certified_result, choose, in_band, needs_certification
 from skiacl.study.certify import before_table, certify_summary, parse_certify
 from skiacl.study.classify import classify, clopper_pearson, numerical_bounds, summary
-from skiacl.study.store import content_hash, merge_shards, read_landings, write_shard
+from skiacl.study.store import (content_hash, merge_shards, read_landings, read_provenance, read_trajectory,
+                                rewrite_shard, write_shard)
 from study_fakes import fake_refined, fake_result
 
 T = 2000.0
@@ -131,22 +133,22 @@ def test_a_certified_landing_without_its_branch_entry_is_refused(tmp_path):
         before_table(df)
 
 
-# ----------------------------------------------------------------------------- run_shard
+# ----------------------------------------------------------------------------- run_certify
 PEAKS = {0: 2100.0, 1: 500.0, 2: 1700.0, 3: 9000.0, 4: 2400.0}  # N, the study path's deciding peaks
 BAND = [0.8, 1.25]  # landings 0, 2 and 4 are in it
+CERT = {"enabled": True, "band": BAND, "uncertain": True, "starts": ["reference", "adaptive"], "threshold": T}
 
 
 class _Problem:
-    """Stands in for OP_per: landing i's branch solution has the deciding peak PEAKS[i]."""
+    """Stands in for OP_per (the certify job builds it only to hand it to the Auditor)."""
 
     model = ref = s = base = None
-
-    def solve(self, eps, index=-1):
-        return landing(index, PEAKS[index], 0.1 + 0.01 * index)
+    built = 0
 
 
 class _Auditor:
-    """Stands in for the audit's starts: 'reference' finds a 20 % lower J2 with half the peak."""
+    """Stands in for the audit's starts: 'reference' finds a 20 % lower J2 with half the peak
+    on even landings; on odd ones no start is lower (the branch stays)."""
 
     calls: list = []
 
@@ -154,69 +156,146 @@ class _Auditor:
         self.starts = list(starts)
 
     def solve_results(self, eps, index=-1, starts=None):
-        _Auditor.calls.append((index, tuple(starts)))
-        return {st: landing(index, PEAKS[index] / 2, (0.1 + 0.01 * index) * (0.8 if st == "reference" else 1.1))
-                for st in starts}
-
-    def entries(self, results, index=-1):
-        return [f"audit_{k}:x" for k in results]
+        _Auditor.calls.append((index, tuple(starts or self.starts)))
+        f = 0.8 if index % 2 == 0 else 1.1
+        return {st: landing(index, PEAKS[index] / 2, (0.1 + 0.01 * index) * (f if st == "reference" else 1.2))
+                for st in (starts or self.starts)}
 
 
-def _shard_config(n=5):
-    return {"model_hash": "m", "study": {"n": n, "seed": 3, "sd_deg": {}, "audit": {"fraction": 0.0},
-                                         "certify": {"enabled": True, "band": BAND, "uncertain": True,
-                                                     "starts": ["reference", "adaptive"], "threshold": T}}}
+def _cfg(n=5):
+    return {"model_hash": "m", "study": {"n": n, "seed": 3, "sd_deg": {}, "audit": {"fraction": 0.0}}}
+
+
+def _shard(tmp_path, name, a, b, cfg):
+    """A stored shard of the study path's landings [a, b) (J2 0.1 + 0.01 i, peaks PEAKS)."""
+    from skiacl.config import config_hash
+    res = [landing(i, PEAKS[i], 0.1 + 0.01 * i) for i in range(a, b)]
+    return write_shard(tmp_path / name, res, {**PROV, "config_hash": config_hash(cfg)}, index_range=(a, b))
 
 
 @pytest.fixture
 def fake_solves(monkeypatch, tmp_path):
     import skiacl.ocp.audit as audit_mod
-    monkeypatch.setattr(pipeline, "perturbed_problem", lambda cfg, ref, **k: _Problem())
+
+    def problem(cfg, ref, **k):
+        _Problem.built += 1
+        return _Problem()
+    monkeypatch.setattr(pipeline, "perturbed_problem", problem)
     monkeypatch.setattr(pipeline, "perturbations_for", lambda csv, a, b, *r: np.zeros((b - a, 7)))
     monkeypatch.setattr(audit_mod, "Auditor", _Auditor)
-    _Auditor.calls = []
+    _Auditor.calls, _Problem.built = [], 0
     ref = tmp_path / "reference.h5"
     ref.write_bytes(b"stand-in reference")
     return ref
 
 
-def test_run_shard_certifies_only_the_landings_in_the_band(fake_solves, tmp_path):
+def test_run_certify_solves_only_the_landings_in_the_band(fake_solves, tmp_path):
+    cfg = _cfg()
+    shard = _shard(tmp_path, "shard.h5", 0, 5, cfg)
     lines = []
-    res = pipeline.run_shard(tmp_path / "all.h5", fake_solves, "p.csv", _shard_config(), start=0, stop=5,
-                             log=lines.append)
+    choices = pipeline.run_certify(shard, tmp_path / "cert.h5", fake_solves, "p.csv", cfg, CERT, log=lines.append)
     assert [i for i, _ in _Auditor.calls] == [0, 2, 4]  # in the band; 1 and 3 are not solved again
     assert all(st == ("reference", "adaptive") for _, st in _Auditor.calls)
-    assert [r.certification is not None for r in res] == [True, False, True, False, True]
-    assert all(r.certification.chosen == "reference" for r in res if r.certification)
-    df = read_landings(tmp_path / "all.h5")
+    assert {i: c.chosen for i, c in choices.items()} == {0: "reference", 2: "reference", 4: "reference"}
+    before, df = read_landings(shard), read_landings(tmp_path / "cert.h5")
     assert df["certified"].tolist() == [True, False, True, False, True]
-    assert df.loc[0, "peak_acl_r"] == 1050.0 and df.loc[1, "peak_acl_r"] == 500.0
-    assert "certify_" not in df.loc[1, "attempts"]
-    assert any("certification: landings with peak in [0.8, 1.25]" in m for m in lines)
+    assert df.loc[0, "peak_acl_r"] == 1050.0 and df.loc[0, "objective"] == pytest.approx(0.08)
+    # a landing outside the band is copied as stored: every column
+    for j in (1, 3):
+        for col in before.columns:
+            assert str(df.loc[j, col]) == str(before.loc[j, col]), col
+    assert df.loc[0, "iterations"] == 3 * 50  # the branch's and both starts' iterations
+    sols, chosen = parse_certify(df.loc[0, "attempts"])
+    assert chosen == "reference" and sols["branch"]["peak_acl_r"] == 2100.0
+    assert any("3 of 5 landings have their deciding peak in [0.8, 1.25]" in m for m in lines)
+    prov = read_provenance(tmp_path / "cert.h5")
+    assert prov["config_hash"] == read_provenance(shard)["config_hash"]  # the solves it certifies
+    assert json.loads(prov["certify_indices"]) == [0, 2, 4] and "certify_config_hash" in prov
 
 
-def test_run_shard_results_do_not_depend_on_the_shard_size(fake_solves, tmp_path):
-    cfg = _shard_config()
-    pipeline.run_shard(tmp_path / "one.h5", fake_solves, "p.csv", cfg, start=0, stop=5, log=lambda m: None)
+def test_run_certify_keeps_the_branch_when_no_start_is_lower(fake_solves, tmp_path):
+    cfg = _cfg()
+    shard = _shard(tmp_path, "shard.h5", 0, 5, cfg)
+    band = {**CERT, "band": [0.2, 1.25]}  # landing 1 (500 N) too: odd, its starts are higher
+    pipeline.run_certify(shard, tmp_path / "cert.h5", fake_solves, "p.csv", cfg, band, log=lambda m: None)
+    df = read_landings(tmp_path / "cert.h5")
+    assert df.loc[1, "certified"] and df.loc[1, "peak_acl_r"] == 500.0 and df.loc[1, "objective"] == 0.11
+    assert parse_certify(df.loc[1, "attempts"])[1] == "branch"
+    assert df.loc[1, "iterations"] == 150
+
+
+def test_run_certify_without_work_builds_nothing_and_copies_the_shard(fake_solves, tmp_path):
+    cfg = _cfg()
+    shard = _shard(tmp_path, "shard.h5", 0, 5, cfg)
+    pipeline.run_certify(shard, tmp_path / "cert.h5", fake_solves, "p.csv", cfg, {**CERT, "band": [0.99, 1.0]},
+                         log=lambda m: None)
+    assert _Problem.built == 0 and _Auditor.calls == []
+    assert content_hash(tmp_path / "cert.h5") == content_hash(shard)
+
+
+def test_run_certify_refuses_a_shard_of_other_solves(fake_solves, tmp_path):
+    shard = _shard(tmp_path, "shard.h5", 0, 5, _cfg())
+    with pytest.raises(ValueError, match="shard.h5: config_hash .* is not that of this study's solves"):
+        pipeline.run_certify(shard, tmp_path / "cert.h5", fake_solves, "p.csv", _cfg(n=6), CERT, log=lambda m: None)
+
+
+def test_run_certify_refuses_a_shard_certified_already(fake_solves, tmp_path):
+    cfg = _cfg()
+    shard = _shard(tmp_path, "shard.h5", 0, 5, cfg)
+    pipeline.run_certify(shard, tmp_path / "cert.h5", fake_solves, "p.csv", cfg, CERT, log=lambda m: None)
+    with pytest.raises(ValueError, match=r"cert\.h5: landings \[0, 2, 4\] are certified already"):
+        pipeline.run_certify(tmp_path / "cert.h5", tmp_path / "twice.h5", fake_solves, "p.csv", cfg, CERT,
+                             log=lambda m: None)
+
+
+def test_certified_results_do_not_depend_on_the_shard_size(fake_solves, tmp_path):
+    cfg = _cfg()
+    one = _shard(tmp_path, "one.h5", 0, 5, cfg)
+    pipeline.run_certify(one, tmp_path / "one_c.h5", fake_solves, "p.csv", cfg, CERT, log=lambda m: None)
     parts = []
     for a, b in ((0, 2), (2, 3), (3, 5)):
-        parts.append(tmp_path / f"s{a}.h5")
-        pipeline.run_shard(parts[-1], fake_solves, "p.csv", cfg, start=a, stop=b, log=lambda m: None)
+        s = _shard(tmp_path, f"s{a}.h5", a, b, cfg)
+        parts.append(tmp_path / f"s{a}_c.h5")
+        pipeline.run_certify(s, parts[-1], fake_solves, "p.csv", cfg, CERT, log=lambda m: None)
     merge_shards(parts, tmp_path / "merged.h5", expected_config_hash=None, expected_range=(0, 5))
-    assert content_hash(tmp_path / "merged.h5") == content_hash(tmp_path / "one.h5")
+    assert content_hash(tmp_path / "merged.h5") == content_hash(tmp_path / "one_c.h5")
 
 
-def test_shard_config_carries_certification_and_the_threshold_only_when_on():
+def test_rewrite_shard_replaces_and_updates_rows_and_nothing_else(tmp_path):
+    res = [landing(i, 100.0 * (i + 1), 0.1) for i in range(3)]
+    src = write_shard(tmp_path / "s.h5", res, PROV, index_range=(0, 3))
+    rewrite_shard(src, tmp_path / "same.h5")
+    assert content_hash(tmp_path / "same.h5") == content_hash(src)
+    new = fake_refined(1)  # a refined solution (its /refined rows) in place of landing 1
+    new.final.analysis.peak_acl[:] = [4321.0, 12.0]
+    rewrite_shard(src, tmp_path / "r.h5", replace=[new], update={2: {"attempts": ["a", "b"], "iterations": 7}})
+    a, b = read_landings(src), read_landings(tmp_path / "r.h5")
+    assert b.loc[1, "peak_acl_r"] == 4321.0 and b.loc[1, "mesh_levels"] == read_landings(
+        write_shard(tmp_path / "n.h5", [new], PROV, index_range=(1, 2))).loc[0, "mesh_levels"]
+    assert b.loc[2, "attempts"] == "a;b" and b.loc[2, "iterations"] == 7
+    for col in a.columns:
+        assert str(a.loc[0, col]) == str(b.loc[0, col]), col
+    t = read_trajectory(tmp_path / "r.h5", 1)
+    assert t["mesh"] == "refined" and np.array_equal(t["X"], read_trajectory(tmp_path / "n.h5", 1)["X"])
+    with pytest.raises(ValueError, match="holds no landing 7"):
+        rewrite_shard(src, tmp_path / "x.h5", update={7: {"iterations": 1}})
+    with pytest.raises(ValueError, match="cannot update 'objective'"):
+        rewrite_shard(src, tmp_path / "x.h5", update={0: {"objective": 1.0}})
+
+
+def test_certify_config_carries_the_threshold_and_the_shard_config_does_not():
     from skiacl.studyconfig import load_study_config
     cfg = load_study_config(None)
-    on = pipeline.shard_config(cfg, "m", "v")
-    assert on["study"]["certify"]["threshold"] == cfg["study"]["threshold"]
+    on = pipeline.certify_config(cfg, "m", "v")
+    assert on["certify"]["threshold"] == cfg["study"]["threshold"]
+    low = copy.deepcopy(cfg)
+    low["study"]["threshold"] = 1000.0
+    assert pipeline.shard_config(cfg, "m", "v") == pipeline.shard_config(low, "m", "v")  # re-solves nothing
+    assert pipeline.certify_config(low, "m", "v") != on  # certified again for its threshold
     off = copy.deepcopy(cfg)
     off["study"]["certify"]["enabled"] = False
-    off2 = copy.deepcopy(off)
-    off2["study"]["threshold"] = 1000.0
-    assert "certify" not in pipeline.shard_config(off, "m", "v")["study"]
-    assert pipeline.shard_config(off, "m", "v") == pipeline.shard_config(off2, "m", "v")  # re-solves nothing
+    assert pipeline.certify_config(off, "m", "v") is None
+    assert "certify" not in pipeline.shard_config(cfg, "m", "v")["study"]
 
 
 def test_config_refuses_a_band_without_the_threshold(tmp_path):

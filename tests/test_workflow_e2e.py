@@ -33,7 +33,7 @@ VARIANTS = ("base", "low_threshold")  # low_threshold (config/test.yaml sweep) r
 FIGURES = ("fig1_model", "fig2_peak_histograms", "fig3ab_posture_boxplots", "fig3cd_medoid_stick_figures",
            "reference_acl", "fig_acl_decomposition")
 ANIMATIONS = ("reference", "medoid_injury_prone", "medoid_non_injury_prone")
-SOLVE_RULES = {"recording", "reference", "perturbations", "shard", "merge"}
+SOLVE_RULES = {"recording", "reference", "perturbations", "shard", "certify", "merge"}
 #: The analysis outputs of both variants (classification, summary, Tables 1 and 2): the targets of
 #: the runs that check the analysis without rebuilding every figure and animation.
 ANALYSIS_TARGETS = [f"results/{v}/{name}" for v in VARIANTS
@@ -320,6 +320,48 @@ def test_perturbations_and_results_do_not_depend_on_shard_size(study, tmp_path):
     np.testing.assert_allclose(b["objective"], a["objective"], rtol=1e-9)
     assert (tree / "results/base/perturbations.csv").read_bytes() == \
         (study / "results/base/perturbations.csv").read_bytes()
+
+
+def test_certification_runs_on_the_stored_shards_and_solves_nothing_else(study, tmp_path):
+    """study.certify turned on over the finished tiny study: only the certify jobs (one per shard)
+    and the merge run, no shard is solved again (certification is not in the shards' params). The
+    band is widened to hold every converged landing, so each is solved again from the reference
+    start. Checked as properties of what IPOPT returned on this machine, not as numbers: the
+    certified landings are exactly those the band rule picks from the shards' rows; each keeps
+    the branch's and the start's entries, and reports the lower J2 by the audit's rule; every
+    other landing is stored exactly as its shard holds it."""
+    from skiacl.ocp.certify import SAME_J2
+    from skiacl.study.certify import parse_certify
+    from skiacl.study.store import read_landings
+    tree = copy_study(study, tmp_path / "certify")
+    cfg = yaml.safe_load((tree / CONFIG).read_text())
+    cfg["study"]["certify"] = {"enabled": True, "band": [0.0, 1000.0], "starts": ["reference"]}
+    (tree / "config/certify.yaml").write_text(yaml.safe_dump(cfg))
+    args = ("results/base/landings.h5", "--configfile", "config/certify.yaml")
+    dry = snakemake(tree, "-n", "--cores", "2", *args)
+    assert dry.returncode == 0, dry.stderr[-3000:]
+    assert job_counts(dry.stdout + dry.stderr) == {"certify": 2, "merge": 1}, dry.stdout[-3000:]
+    run(tree, *args, label="certification of the tiny study: 2 certify jobs + merge")
+    shards = pd.concat([read_landings(study / f"results/base/shards/shard_{k}.h5") for k in (0, 1)],
+                       ignore_index=True)
+    df = read_landings(tree / "results/base/landings.h5")
+    ok = shards["status"].isin(["converged", "acceptable"])
+    assert df["certified"].tolist() == ok.tolist()
+    for j in range(len(df)):
+        if not ok[j]:
+            for col in shards.columns:
+                assert str(df.loc[j, col]) == str(shards.loc[j, col]), (j, col)
+            continue
+        sols, chosen = parse_certify(df.loc[j, "attempts"])
+        assert list(sols) == ["branch", "reference"]
+        assert sols["branch"]["j2"] == pytest.approx(shards.loc[j, "objective"], rel=1e-9)
+        ref_ok = sols["reference"]["status"] in ("converged", "acceptable")
+        lower = ref_ok and sols["reference"]["j2"] < sols["branch"]["j2"] * (1 - SAME_J2)
+        assert chosen == ("reference" if lower else "branch")
+        assert df.loc[j, "objective"] == pytest.approx(sols[chosen]["j2"], rel=1e-9)
+        assert df.loc[j, "iterations"] >= shards.loc[j, "iterations"]
+    log = (tree / "results/base/logs/certify_0.log").read_text()
+    assert re.search(r"certification of .*shard_0\.h5: \d of 2 landings", log)
 
 
 def test_changing_a_figure_or_analysis_setting_reruns_no_solve(study, tmp_path):

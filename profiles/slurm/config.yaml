@@ -8,8 +8,9 @@
 # choices; tests/test_slurm.py runs the tiny config through this profile on a real (local)
 # slurmctld + slurmd.
 #
-# What is submitted: the solve rules `reference` (1 job per variant) and `shard` (one job per
-# shard, submitted together as one SLURM array job). Their cpus (threads: 1), memory and wall time
+# What is submitted: the solve rules `reference` (1 job per variant), `shard` (one job per
+# shard, submitted together as one SLURM array job) and, with study.certify on, `certify` (one
+# job per shard, each submitted as soon as its shard is written: not an array). Their cpus (threads: 1), memory and wall time
 # come from the study config's `resources:` section (config/*.yaml), times the attempt number on
 # a retry. Every other rule takes seconds and is a `localrules` rule (workflow/rules/common.smk):
 # it runs on the submitting host, with no queue wait.

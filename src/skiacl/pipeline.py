@@ -9,12 +9,14 @@ without Snakemake::
     pipeline.run_perturbations("perturbations.csv", n=24, seed=20190101, sd_deg={...})
 
 The config helpers (:func:`variant_configs`, :func:`shard_ranges`, :func:`reference_config`,
-:func:`shard_config`) are used by ``workflow/rules/common.smk`` when the workflow is parsed; they
-import nothing heavy, so parsing stays fast. Heavy modules (numpy, casadi, matplotlib) are
-imported inside the functions, after :func:`job_environment` has limited the threads.
+:func:`shard_config`, :func:`certify_config`) are used by ``workflow/rules/common.smk`` when the
+workflow is parsed; they import nothing heavy, so parsing stays fast. Heavy modules (numpy,
+casadi, matplotlib) are imported inside the functions, after :func:`job_environment` has limited
+the threads.
 
 Rule -> function: recording -> :func:`run_recording`; reference -> :func:`run_reference`;
-perturbations -> :func:`run_perturbations`; shard -> :func:`run_shard`; merge ->
+perturbations -> :func:`run_perturbations`; shard -> :func:`run_shard`; certify ->
+:func:`run_certify`; merge ->
 :func:`run_merge`; classify -> :func:`run_classify`; statistics -> :func:`run_statistics`;
 fig_* -> :func:`run_fig_model`, :func:`run_fig_peak_histograms`, :func:`run_fig_posture_boxplots`,
 :func:`run_fig_medoid_stick_figures`, :func:`run_fig_reference_acl`; sweep -> :func:`run_sweep`;
@@ -36,10 +38,11 @@ from .config import canonical_json
 from .fileio import sha256_file, write_json_atomic, write_text_atomic
 
 __all__ = ["THREAD_VARIABLES", "limit_threads", "job_environment", "deep_merge", "canonical",
-           "variant_configs", "shard_ranges", "reference_config", "shard_config", "recording_is_synthetic",
+           "variant_configs", "shard_ranges", "reference_config", "shard_config", "certify_config",
+           "recording_is_synthetic",
            "check_recordings", "recording_options", "run_export_medoids", "solve_landing", "perturbed_problem",
            "perturbations_for",
-           "run_recording", "run_reference", "run_perturbations", "run_shard", "run_merge", "run_classify",
+           "run_recording", "run_reference", "run_perturbations", "run_shard", "run_certify", "run_merge", "run_classify",
            "run_statistics", "run_fig_model", "run_fig_peak_histograms", "run_fig_posture_boxplots",
            "run_fig_medoid_stick_figures", "run_fig_reference_acl", "run_medoids", "medoid_caption_numbers",
            "medoid_panels", "reference_acl_figure",
@@ -176,18 +179,27 @@ def reference_config(cfg: Mapping, model_hash: str, version: str) -> dict:
 
 def shard_config(cfg: Mapping, model_hash: str, version: str) -> dict:
     """The config subset the OP_per solves depend on: :func:`reference_config` with the whole
-    ``ocp`` section, plus the study's ``n``, ``seed``, ``sd_deg``, the audit settings and, when
-    certification is on, its settings with the threshold. Not the shard size, the threshold
-    (certification off) or any figure setting, so changing those re-solves nothing. Its
-    :func:`~skiacl.config.config_hash` is the ``config_hash`` of every shard and is checked by
-    the merge."""
+    ``ocp`` section, plus the study's ``n``, ``seed``, ``sd_deg`` and the audit settings. Not the
+    shard size, the threshold, the certification or any figure setting, so changing those
+    re-solves nothing. Its :func:`~skiacl.config.config_hash` is the ``config_hash`` of every
+    shard and is checked by the merge."""
     out = reference_config(cfg, model_hash, version)
     out["ocp"] = cfg["ocp"]
     out["study"] = {k: cfg["study"][k] for k in ("n", "seed", "sd_deg", "audit") if k in cfg["study"]}
-    cert = dict(cfg["study"].get("certify") or {})
-    if cert.get("enabled"):  # which landings are certified depends on the threshold
-        out["study"]["certify"] = {**cert, "threshold": float(cfg["study"]["threshold"])}
     return canonical(out)
+
+
+def certify_config(cfg: Mapping, model_hash: str, version: str) -> dict | None:
+    """What a certify job depends on beyond its shard: ``study.certify`` with the threshold (which
+    landings are certified depends on it) and the shard's config hash; None when certification is
+    off (the merge then reads the shards themselves)."""
+    from .config import config_hash
+    cert = dict(cfg["study"].get("certify") or {})
+    if not cert.get("enabled"):
+        return None
+    return canonical({"certify": {**cert, "threshold": float(cfg["study"]["threshold"])},
+                      "shard_config_hash": config_hash(shard_config(cfg, model_hash, version)),
+                      "skiacl_version": version})
 
 
 def recording_is_synthetic(path: str | os.PathLike) -> bool:
@@ -463,8 +475,9 @@ def run_shard(out_h5: str | os.PathLike, reference_h5: str | os.PathLike, pertur
               log: Log = _stamp) -> list:
     """Solve OP_per for the landings [start, stop): OP_per is built once for the reference, then
     each landing is solved from its perturbation; a failed solve is stored with its status. Writes
-    one HDF5 shard (``skiacl.study.store.write_shard``, atomic). ``cfg`` is :func:`shard_config`."""
-    from .ocp.certify import certified_result, needs_certification
+    one HDF5 shard (``skiacl.study.store.write_shard``, atomic). ``cfg`` is :func:`shard_config`.
+    The audited landings (``study.audit``) are also solved from the audit's starts, into their
+    attempts. Certification is the next job's (:func:`run_certify`)."""
     from .provenance import provenance
     from .study.store import software_versions, write_shard
 
@@ -475,21 +488,12 @@ def run_shard(out_h5: str | os.PathLike, reference_h5: str | os.PathLike, pertur
     problem = perturbed_problem(cfg, reference_h5, log=log)
     log(f"OP_per built in {time.perf_counter() - t0:.1f} s; solving landings [{start}, {stop})")
     results, n = [], stop - start
-    audited, audit_starts, cert, auditor = _audit_plan(cfg, problem, start, stop, log)
+    audited, auditor = _audit_plan(cfg, problem, start, stop, log)
     for k, i in enumerate(range(start, stop)):
         res = problem.solve(eps[k], index=i)
-        solved: dict = {}
-        if cert and needs_certification(res, cert["threshold"], cert["band"], cert["uncertain"]):
-            solved = auditor.solve_results(eps[k], index=i, starts=cert["starts"])
-            res = certified_result(res, solved, cert["threshold"])
-            log(f"landing {k + 1} of {n} (global index {i}) certified: {res.certification.chosen} reported"
-                + (f"; tie {res.certification.tie}" if res.certification.tie else ""))
         rec = res.record
         if i in audited:  # the classification-stability audit: independent starts, in the attempts
-            missing = [s for s in audit_starts if s not in solved]
-            solved.update(auditor.solve_results(eps[k], index=i, starts=missing))
-            rec.attempts = list(rec.attempts) + auditor.entries(
-                {s: solved[s] for s in auditor.starts if s in audit_starts}, index=i)
+            rec.attempts = list(rec.attempts) + auditor.entries(auditor.solve_results(eps[k], index=i), index=i)
         rf, fin = res.refinement, res.final
         mesh_note = ""
         if rf is not None:
@@ -510,36 +514,92 @@ def run_shard(out_h5: str | os.PathLike, reference_h5: str | os.PathLike, pertur
     return results
 
 
-def _audit_plan(cfg: Mapping, problem, start: int, stop: int, log: Log) -> tuple[set, list, dict | None, Any]:
+def _audit_plan(cfg: Mapping, problem, start: int, stop: int, log: Log) -> tuple[set, Any]:
     """The audited landings of [start, stop) (``study.audit``, :func:`skiacl.study.audit.audit_sample`)
-    with their starts, the certification settings (``study.certify`` with the threshold; None
-    when off) and one solver of every start either needs (None when neither has work here)."""
+    and one solver of the audit's starts (None when none is audited here)."""
     from .study.audit import audit_sample
     study = cfg["study"]
     a = study.get("audit") or {}
     sample = audit_sample(study["seed"], study["n"], a.get("fraction", 0.0), a.get("min_landings", 0))
     mine = {i for i in sample if start <= i < stop}
-    cert = dict(study["certify"]) if (study.get("certify") or {}).get("enabled") else None
-    audit_starts = list(a.get("starts", [])) if mine else []
-    starts = list(dict.fromkeys(audit_starts + (list(cert["starts"]) if cert else [])))
-    if not mine and not cert:
-        return set(), [], None, None
+    if not mine:
+        return set(), None
     from .ocp.audit import Auditor
-    if mine:
-        log(f"classification-stability audit: landings {sorted(mine)} of this shard, starts {audit_starts}")
-    if cert:
-        log(f"certification: landings with peak in {cert['band']} x {cert['threshold']:g} N"
-            f"{' or numerically uncertain' if cert['uncertain'] else ''}, starts {cert['starts']}")
-    return mine, audit_starts, cert, Auditor(problem.model, problem.ref, problem.s, starts, base=problem.base,
-                                             log=log)
+    starts = list(a.get("starts", []))
+    log(f"classification-stability audit: landings {sorted(mine)} of this shard, starts {starts}")
+    return mine, Auditor(problem.model, problem.ref, problem.s, starts, base=problem.base, log=log)
+
+
+def run_certify(shard_h5: str | os.PathLike, out_h5: str | os.PathLike, reference_h5: str | os.PathLike,
+                perturbations_csv: str | os.PathLike, cfg: Mapping, certify: Mapping, *,
+                extra_provenance: Mapping | None = None, log: Log = _stamp) -> dict:
+    """Certify the landings of one shard (:mod:`skiacl.ocp.certify`): those whose deciding peak
+    is in ``certify['band']`` x ``certify['threshold']`` (or, with ``uncertain``, whose class could
+    flip within their mesh error) are solved again from ``certify['starts']`` and the lowest-J2
+    solution is stored; every other landing is copied unchanged. ``cfg`` is the shard's
+    :func:`shard_config` (it builds OP_per, only when some landing is certified), ``certify``
+    :func:`certify_config`'s ``certify``. Writes ``out_h5`` (atomic, the shard's layout and
+    provenance plus ``certify_*`` keys: the certification's config, hash, versions and commit, the
+    certified indices, its wall seconds and ``extra_provenance``). Returns {index: Choice} of the
+    certified landings."""
+    from .config import config_hash
+    from .ocp.certify import Branch, certified_landing, certify as certify_one, needs_certification
+    from .provenance import provenance
+    from .study.store import read_landings, read_provenance, rewrite_shard
+
+    thr, band, unc = float(certify["threshold"]), list(certify["band"]), bool(certify["uncertain"])
+    prov_in = read_provenance(shard_h5)
+    if prov_in.get("config_hash") != config_hash(cfg):
+        raise ValueError(f"{shard_h5}: config_hash {prov_in.get('config_hash')} is not that of this study's solves "
+                         f"({config_hash(cfg)}): the shard belongs to another configuration")
+    df = read_landings(shard_h5)
+    done = df["index"][df["certified"] | df["attempts"].str.contains("certified:", regex=False)].tolist()
+    if done:
+        raise ValueError(f"{shard_h5}: landings {done[:10]} are certified already (a shard written by skiacl "
+                         "0.7.0, whose shard job certified): a shard is certified once")
+    branches = [Branch.from_row(row) for row in df.to_dict("records")]
+    todo = [b for b in branches if needs_certification(b, thr, band, unc)]
+    log(f"certification of {shard_h5}: {len(todo)} of {len(branches)} landings have their deciding peak in "
+        f"{band} x {thr:g} N{' or are numerically uncertain' if unc else ''}; starts {list(certify['starts'])}")
+    choices, replace, update = {}, [], {}
+    t_all = time.perf_counter()
+    if todo:
+        from .ocp.audit import Auditor
+        study = cfg["study"]
+        lo, hi = int(df["index"].min()), int(df["index"].max()) + 1
+        eps = perturbations_for(perturbations_csv, lo, hi, study["seed"], study["sd_deg"])
+        problem = perturbed_problem(cfg, reference_h5, log=log)
+        auditor = Auditor(problem.model, problem.ref, problem.s, list(certify["starts"]), base=problem.base, log=log)
+        for k, b in enumerate(todo):
+            t0 = time.perf_counter()
+            solved = auditor.solve_results(eps[b.index - lo], index=b.index)
+            c = certify_one(b, solved, thr)
+            choices[b.index] = c.choice
+            if c.winner is None:
+                update[b.index] = {"attempts": c.attempts, "iterations": c.iterations, "wall_seconds": c.wall_seconds,
+                                   "certified": 1, "certify_tie": int(bool(c.choice.tie))}
+            else:
+                replace.append(certified_landing(c, b, eps[b.index - lo]))
+            sols = "; ".join(e for e in c.attempts if e.startswith("certify_"))
+            log(f"landing {k + 1} of {len(todo)} certified (global index {b.index}): {c.choice.chosen} reported"
+                f"{f', tie {c.choice.tie}' if c.choice.tie else ''}; {time.perf_counter() - t0:.1f} s; {sols}")
+    extra = {f"certify_{k}": v for k, v in provenance(dict(certify), timestamp=False).items()}
+    extra.update({"certify_n": len(todo), "certify_indices": [b.index for b in todo],
+                  "certify_wall_seconds": round(time.perf_counter() - t_all, 3)})
+    extra.update({(k if k.startswith("certify_") else f"certify_{k}"): v for k, v in (extra_provenance or {}).items()})
+    rewrite_shard(shard_h5, out_h5, replace=replace, update=update, provenance=extra)
+    log(f"wrote {out_h5}: {len(todo)} certified, {len(replace)} by another start's solution")
+    return choices
 
 
 def run_merge(shards: Sequence[str | os.PathLike], out_h5: str | os.PathLike, *, expected_config_hash: str,
               n: int, log: Log = _stamp) -> None:
     """Merge the shards of a study into one results file (``merge_shards``: config hash, index
-    ranges, mesh and layout checked)."""
+    ranges, mesh and layout checked; certified shards must agree on their certification,
+    ``certify_config_hash``)."""
     from .study.store import content_hash, merge_shards
-    merge_shards(list(shards), out_h5, expected_config_hash=expected_config_hash, expected_range=(0, int(n)))
+    merge_shards(list(shards), out_h5, expected_config_hash=expected_config_hash, expected_range=(0, int(n)),
+                 strict_keys=("config_hash", "root_seed", "certify_config_hash"))
     log(f"merged {len(shards)} shard(s), {n} landings, into {out_h5}; content sha256 {content_hash(out_h5)}")
 
 
@@ -560,8 +620,9 @@ def solve_landing(config: Mapping, index: int, *, variant: str = "base", results
     Uses exactly what the shard job used: the variant's ``reference.h5`` (refused if it was
     solved for another configuration), its perturbation (``perturbations.csv`` when present,
     checked against a fresh draw of ``SeedSequence(seed, spawn_key=(index,))``) and the same ocp
-    settings. Returns the ``LandingResult``, the stored row of ``landings.h5`` (or of the
-    landing's shard) as a dict (``None`` if not solved yet) and a dict of the paths used."""
+    settings. Returns the ``LandingResult``, the stored row of the landing's shard (the study
+    path's solution; or of ``landings.h5`` when the shard is gone) as a dict (``None`` if not
+    solved yet) and a dict of the paths used."""
     import h5py
     import numpy as np
 
@@ -602,7 +663,9 @@ def solve_landing(config: Mapping, index: int, *, variant: str = "base", results
     stored, stored_from = None, None
     k = next((j for j, (a, b) in enumerate(shard_ranges(n, variants[sol_src]["study"]["shard_size"]))
               if a <= index < b), None)
-    for cand in (root / sol_src / "landings.h5", root / sol_src / "shards" / f"shard_{k}.h5"):
+    # the shard first: it holds the study path's solution, which this solve repeats (landings.h5
+    # holds the certified one, possibly from another start)
+    for cand in (root / sol_src / "shards" / f"shard_{k}.h5", root / sol_src / "landings.h5"):
         if cand.is_file():
             df = read_landings(cand)
             rows = df[df["index"] == index]

@@ -4,7 +4,7 @@
 rule classify:
     """Peak ACL per knee, injury prone above the threshold; counts with a 95 % interval."""
     input:
-        landings=solved("landings.h5"),
+        landings=merged("landings.h5"),
         reference=referenced("reference.json"),
     output:
         csv="results/{variant}/classification.csv",
@@ -17,7 +17,7 @@ rule classify:
     params:
         threshold=study_value("threshold"),
         confidence=study_value("confidence"),
-        source=lambda w: SOLVE_SOURCE[w.variant],
+        source=lambda w: LANDINGS_SOURCE[w.variant],
         synthetic=SYNTHETIC,
     log:
         "results/{variant}/logs/classify.log",

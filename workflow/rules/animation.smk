@@ -39,7 +39,7 @@ rule animate_medoid:
     """A group's medoid landing (checkpoint medoids) as an animation."""
     input:
         medoids="results/{variant}/medoids.json",
-        landings=solved("landings.h5"),
+        landings=merged("landings.h5"),
         recording="results/{variant}/recording.json",
     output:
         animation="results/{variant}/animations/{source}.{ext}",

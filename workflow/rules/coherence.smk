@@ -30,7 +30,7 @@ rule fig_acl_decomposition:
     """Every term of the ACL model over time: OP_ref, OP_per(0) and both medoid landings."""
     input:
         reference=referenced("reference.h5"),
-        landings=solved("landings.h5"),
+        landings=merged("landings.h5"),
         medoids="results/{variant}/medoids.json",
         recording="results/{variant}/recording.json",
     output:

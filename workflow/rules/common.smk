@@ -70,12 +70,19 @@ def _first_variant_with(key):
 
 
 # A variant whose OP_per solves would be identical to an earlier variant's (it changes only the
-# threshold, the confidence, figure settings or the shard size) reuses that variant's solved
-# landings instead of solving them again: SOLVE_SOURCE[v] names the variant whose landings.h5 (and
-# reference) it analyses. Variants that change the model, the ocp or the study's n/seed/sd_deg
-# are solved in their own results/<v>/.
+# threshold, the confidence, the certification, figure settings or the shard size) reuses that
+# variant's shards instead of solving them again: SOLVE_SOURCE[v] names the variant whose
+# results/<v>/shards/ it uses. Variants that change the model, the ocp or the study's
+# n/seed/sd_deg are solved in their own results/<v>/.
 SOLVE_SOURCE = _first_variant_with(
     lambda v: config_hash(pipeline.shard_config(VARIANTS[v], MODEL_HASHES[v], SKIACL_VERSION)))
+# The certified, merged landings (landings.h5) depend on the solves and on the certification,
+# which depends on the threshold: LANDINGS_SOURCE[v] names the variant whose landings.h5 v
+# analyses. With certification off it is SOLVE_SOURCE[v]; a threshold variant then reuses
+# everything, and with it on it reuses the solves and certifies them for its own threshold.
+CERTIFY = {v: pipeline.certify_config(VARIANTS[v], MODEL_HASHES[v], SKIACL_VERSION) for v in VARIANTS}
+LANDINGS_SOURCE = _first_variant_with(
+    lambda v: (SOLVE_SOURCE[v], config_hash(CERTIFY[v]) if CERTIFY[v] else None))
 # Likewise OP_ref: variants that change only the study or analysis settings share one reference.
 REF_SOURCE = _first_variant_with(
     lambda v: config_hash(pipeline.reference_config(VARIANTS[v], MODEL_HASHES[v], SKIACL_VERSION)))
@@ -142,8 +149,18 @@ def shard_range(wildcards):
 
 
 def shard_files(wildcards):
-    return expand("results/{variant}/shards/shard_{k}.h5", variant=wildcards.variant,
-                  k=range(len(ranges(wildcards.variant))))
+    """The merge's inputs: the variant's certified shards (certification on), else the shards of
+    its solve source."""
+    v = wildcards.variant
+    k = range(len(ranges(v)))
+    if CERTIFY[v]:
+        return expand("results/{variant}/certified/shard_{k}.h5", variant=v, k=k)
+    return expand("results/{variant}/shards/shard_{k}.h5", variant=SOLVE_SOURCE[v], k=k)
+
+
+def certify_params(wildcards):
+    """study.certify with the threshold, and the hash of the solves it certifies."""
+    return CERTIFY[wildcards.variant]
 
 
 def study_value(key):
@@ -210,8 +227,13 @@ TABLES = [f"table{i}.{ext}" for i in (1, 2) for ext in ("csv", "md", "tex")]
 
 
 def solved(path):
-    """Input function: results/<solve source of the job's variant>/<path>."""
+    """Input function: results/<solve source of the job's variant>/<path> (shards, perturbations)."""
     return lambda wildcards: f"results/{SOLVE_SOURCE[wildcards.variant]}/{path}"
+
+
+def merged(path):
+    """Input function: results/<landings source of the job's variant>/<path> (landings.h5)."""
+    return lambda wildcards: f"results/{LANDINGS_SOURCE[wildcards.variant]}/{path}"
 
 
 def referenced(path):

@@ -6,7 +6,7 @@
 rule export_medoids:
     """Each group's medoid landing (skiacl.study.medoid) as .sto/.mot with side-cars and index.json."""
     input:
-        landings=solved("landings.h5"),
+        landings=merged("landings.h5"),
         classification="results/{variant}/classification.csv",
         recording="results/{variant}/recording.json",
     output:

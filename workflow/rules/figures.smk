@@ -86,7 +86,7 @@ rule fig_medoid_stick_figures:
     """Figure 3c/d: each group's medoid landing at IGC, drawn from its solved state."""
     input:
         medoids="results/{variant}/medoids.json",
-        landings=solved("landings.h5"),
+        landings=merged("landings.h5"),
         recording="results/{variant}/recording.json",
     output:
         pdf="results/{variant}/figures/fig3cd_medoid_stick_figures.pdf",

@@ -45,6 +45,36 @@ rule shard:
         "../scripts/shard.py"
 
 
+rule certify:
+    """Shard k's landings whose class the choice of optimum could change (deciding peak in the
+    study.certify band, or numerically uncertain) solved again from the audit's starts; the
+    lowest-J2 solution stored. Only when study.certify is enabled; the solves are reused across
+    variants that differ only in the threshold or the certification."""
+    input:
+        shard=solved("shards/shard_{k}.h5"),
+        reference=referenced("reference.h5"),
+        perturbations=solved("perturbations.csv"),
+    output:
+        "results/{variant}/certified/shard_{k}.h5",
+    params:
+        cfg=shard_params,
+        certify=certify_params,
+    threads: 1
+    priority: 10
+    resources:
+        mem_mb=lambda w, attempt: vcfg(w)["resources"]["shard"]["mem_mb"] * attempt,
+        # worst case: every landing of the shard certified, each solved from two starts
+        runtime=lambda w, attempt: 2 * shard_runtime(w, attempt),
+    log:
+        "results/{variant}/logs/certify_{k}.log",
+    benchmark:
+        "results/{variant}/benchmarks/certify_{k}.tsv"
+    conda:
+        "../envs/skiacl.yaml"
+    script:
+        "../scripts/certify.py"
+
+
 rule merge:
     """One results file with every landing; checks config hash, index ranges and mesh."""
     input:

@@ -17,6 +17,12 @@ the study path's solution (the branch) only when its J2 is lower by more than :d
 :data:`SAME_J2` of the lowest J2 whose class differs: the data cannot say which class the landing
 has, so it is flagged and counted in the fraction's numerical bounds.
 
+The study certifies in a job of its own after each shard (``rule certify``,
+:func:`skiacl.pipeline.run_certify`): it reads the stored landings as :class:`Branch` rows,
+solves the certified ones from the starts and rewrites the shard with the chosen solutions, so
+the shards' solves do not depend on the threshold or on the certification settings, and a
+variant that changes only those reuses them.
+
 Nothing is dropped: the landing's ``attempts`` keep its own path's entries, then one
 ``certify_<name>:<status>:J2=..:acl=<r>/<l>:err=<r>/<l>:it=..`` entry per solution (the branch
 first, forces in N), then ``certified:<name>`` (the solution reported) and, for a tie,
@@ -33,7 +39,8 @@ import numpy as np
 from .audit import SAME_J2
 from .refine import numerically_uncertain
 
-__all__ = ["SAME_J2", "in_band", "needs_certification", "choose", "entry", "certified_result", "Choice"]
+__all__ = ["SAME_J2", "Branch", "Certified", "Choice", "in_band", "needs_certification", "choose", "entry",
+           "certify", "certified_landing", "certified_result"]
 
 OK = ("converged", "acceptable")
 
@@ -50,28 +57,75 @@ def _errors(res) -> np.ndarray:
     return np.asarray(rf.peak_error, float) if rf is not None else np.full(2, np.nan)
 
 
-def needs_certification(res, threshold: float, band: Sequence[float], uncertain: bool = True) -> bool:
-    """Whether landing ``res`` (a LandingResult) is certified: its solve converged and its deciding
-    peak is in the band, or (``uncertain``, refined study) its class could flip within its mesh
-    error. A failed landing is not: it is excluded from the fraction, and no start is compared."""
-    fin = res.final
-    if not (res.record.ok and fin.ok):
+@dataclass(frozen=True)
+class Branch:
+    """The study path's landing as certification sees it: what its shard stores (status of the
+    study-mesh solve, J2 and deciding peaks (N) of the reported, refined solution, each knee's
+    mesh error (N, NaN without refinement), IPOPT iterations and wall seconds of every solve so
+    far, the attempts)."""
+
+    index: int
+    status: str
+    objective: float
+    peaks: tuple
+    errors: tuple
+    iterations: int
+    wall_seconds: float
+    attempts: tuple
+    refined: bool
+
+    @property
+    def ok(self) -> bool:
+        return self.status in OK
+
+    @classmethod
+    def of(cls, res) -> "Branch":
+        """The branch of an in-memory LandingResult."""
+        fin = res.final
+        return cls(int(res.index), fin.status if res.record.ok else res.record.status, float(fin.objective),
+                   tuple(float(v) for v in fin.analysis.peak_acl), tuple(float(v) for v in _errors(res)),
+                   int(res.iterations), float(res.record.wall_seconds), tuple(res.record.attempts or ()),
+                   res.refinement is not None)
+
+    @classmethod
+    def from_row(cls, row: Mapping) -> "Branch":
+        """The branch of a stored landing (a row of :func:`skiacl.study.store.read_landings`)."""
+        err = (float(row["peak_error_r"]), float(row["peak_error_l"]))
+        att = str(row["attempts"])
+        return cls(int(row["index"]), str(row["status"]), float(row["objective"]),
+                   (float(row["peak_acl_r"]), float(row["peak_acl_l"])), err, int(row["iterations"]),
+                   float(row["wall_seconds"]), tuple(att.split(";")) if att else (),
+                   int(row["mesh_levels"]) > 0 or bool(np.all(np.isfinite(err))))
+
+    def entry(self) -> str:
+        """Its ``certify_branch:...`` entry (see the module docstring)."""
+        return _entry("branch", self.status, self.objective, self.peaks, self.errors, self.iterations)
+
+
+def needs_certification(branch: "Branch", threshold: float, band: Sequence[float], uncertain: bool = True) -> bool:
+    """Whether the landing (a :class:`Branch`; a LandingResult is converted) is certified: its
+    solve converged and its deciding peak is in the band, or (``uncertain``, refined study) its
+    class could flip within its mesh error. A failed landing is not: it is excluded from the
+    fraction, and no start is compared."""
+    b = branch if isinstance(branch, Branch) else Branch.of(branch)
+    if not b.ok:
         return False
-    peaks = np.asarray(fin.analysis.peak_acl, float)
-    if in_band(peaks, threshold, band):
+    if in_band(b.peaks, threshold, band):
         return True
-    return bool(uncertain and res.refinement is not None
-                and numerically_uncertain(peaks, _errors(res), threshold))
+    return bool(uncertain and b.refined and numerically_uncertain(b.peaks, b.errors, threshold))
+
+
+def _entry(name: str, status: str, j2: float, peaks, errors, iterations: int) -> str:
+    r, l = (float(v) for v in peaks)
+    er, el = (float(v) for v in errors)
+    return (f"certify_{name}:{status}:J2={float(j2):.10g}:acl={r:.8g}/{l:.8g}"
+            f":err={er:.6g}/{el:.6g}:it={int(iterations)}")
 
 
 def entry(name: str, res) -> str:
-    """A solution's ``attempts`` entry (see the module docstring)."""
-    fin = res.final
-    status = fin.status if res.record.ok else res.record.status
-    r, l = (float(v) for v in fin.analysis.peak_acl)
-    er, el = (float(v) for v in _errors(res))
-    return (f"certify_{name}:{status}:J2={float(fin.objective):.10g}:acl={r:.8g}/{l:.8g}"
-            f":err={er:.6g}/{el:.6g}:it={int(res.iterations)}")
+    """A start's solution's ``attempts`` entry (see the module docstring)."""
+    b = Branch.of(res)
+    return _entry(name, b.status, b.objective, b.peaks, b.errors, b.iterations)
 
 
 @dataclass
@@ -104,24 +158,63 @@ def choose(cands: Mapping[str, tuple], threshold: float, same_j2: float = SAME_J
     return Choice(best, [best] + tie if tie else [])
 
 
-def certified_result(branch, solved: Mapping[str, object], threshold: float, same_j2: float = SAME_J2):
-    """The landing the study reports after certification: the lowest-J2 of ``branch`` (the study
-    path's LandingResult) and ``solved`` (start name -> LandingResult), as a LandingResult whose
-    record carries every solution's entry in ``attempts`` and every solve's IPOPT iterations and
-    wall time; its ``certification`` is the :class:`Choice`."""
-    results = {"branch": branch, **dict(solved)}
-    cands = {n: ((r.final.status if r.record.ok else r.record.status), float(r.final.objective),
-                 float(np.max(np.asarray(r.final.analysis.peak_acl, float)))) for n, r in results.items()}
+@dataclass
+class Certified:
+    """A certification's outcome: the :class:`Choice`; the chosen start's LandingResult (None when
+    the branch stays); the landing's attempts, IPOPT iterations and wall seconds, every solve
+    counted."""
+
+    choice: Choice
+    winner: object
+    attempts: list
+    iterations: int
+    wall_seconds: float
+
+
+def certify(branch: Branch, solved: Mapping[str, object], threshold: float, same_j2: float = SAME_J2) -> Certified:
+    """Compare the branch with the starts' solutions ``solved`` (name -> LandingResult) and pick
+    the lowest-J2 one (:func:`choose`)."""
+    cands = {"branch": (branch.status, branch.objective, float(np.max(branch.peaks)))}
+    for n, r in solved.items():
+        b = Branch.of(r)
+        cands[n] = (b.status, b.objective, float(np.max(b.peaks)))
     choice = choose(cands, threshold, same_j2)
-    win = results[choice.chosen]
+    attempts = list(branch.attempts) + [branch.entry()] + [entry(n, r) for n, r in solved.items()] + \
+        [f"certified:{choice.chosen}"] + ([f"certify_tie:{','.join(choice.tie)}"] if choice.tie else [])
+    its = [max(0, branch.iterations)] + [max(0, int(r.iterations)) for r in solved.values()]
+    wall = [branch.wall_seconds] + [float(r.record.wall_seconds) for r in solved.values()]
+    return Certified(choice, None if choice.chosen == "branch" else solved[choice.chosen], attempts,
+                     int(sum(its)), float(sum(wall)))
+
+
+def certified_landing(c: Certified, branch: Branch, eps_deg) -> object:
+    """The LandingResult the study stores for a certification won by a start (``c.winner``): the
+    start's solution under the landing's index and perturbation (deg), with the landing's attempts
+    and every solve's iterations and wall time; its ``certification`` is the Choice."""
+    win = c.winner
     rec = copy.copy(win.record)
-    own = list(branch.record.attempts or [])
-    rec.attempts = own + [entry(n, r) for n, r in results.items()] + [f"certified:{choice.chosen}"] + (
-        [f"certify_tie:{','.join(choice.tie)}"] if choice.tie else [])
-    others = [r for n, r in results.items() if n != choice.chosen]
-    rec.iterations = int(win.record.iterations) + sum(max(0, int(r.iterations)) for r in others)
-    rec.wall_seconds = float(win.record.wall_seconds) + sum(float(r.record.wall_seconds) for r in others)
+    rec.attempts = list(c.attempts)
+    own = int(win.iterations) - int(win.record.iterations)  # the start's refinement levels
+    rec.iterations = c.iterations - own
+    rec.wall_seconds = c.wall_seconds
     out = copy.copy(win)
-    out.index, out.eps_deg, out.record = branch.index, branch.eps_deg, rec
-    out.certification = choice
+    out.index, out.eps_deg, out.record = branch.index, np.asarray(eps_deg, float), rec
+    out.certification = c.choice
+    return out
+
+
+def certified_result(branch, solved: Mapping[str, object], threshold: float, same_j2: float = SAME_J2):
+    """In memory: the LandingResult reported after certifying ``branch`` (the study path's
+    LandingResult) against ``solved`` (start name -> LandingResult); ``certification`` is the
+    :class:`Choice`. (The study's certify job works on stored landings: :func:`certify`.)"""
+    b = Branch.of(branch)
+    c = certify(b, solved, threshold, same_j2)
+    if c.winner is not None:
+        return certified_landing(c, b, branch.eps_deg)
+    rec = copy.copy(branch.record)
+    rec.attempts = list(c.attempts)
+    rec.iterations = c.iterations - (int(branch.iterations) - int(branch.record.iterations))
+    rec.wall_seconds = c.wall_seconds
+    out = copy.copy(branch)
+    out.record, out.certification = rec, c.choice
     return out

@@ -91,7 +91,7 @@ import pandas as pd
 from ..ocp.settings import POSTURE
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "StoreError", "write_shard", "read_landings", "read_trajectory",
-           "read_provenance", "merge_shards", "content_hash", "verify_content", "canonical_json", "software_versions"]
+           "read_provenance", "merge_shards", "rewrite_shard", "content_hash", "verify_content", "canonical_json", "software_versions"]
 
 FORMAT = "skiacl-landings"
 FORMAT_VERSION = 3
@@ -440,6 +440,73 @@ def write_shard(path: str | os.PathLike, results: Iterable, provenance: Mapping[
             _create_layout(f, len(res), t, shapes, list(block["timing"]), attrs, block["refined"]["M"])
             _write_block(f, 0, block)
     return Path(path)
+
+
+_ROW_KEYS = ("index", "eps", "igc_posture", "peak_acl", "peak_time_after_igc", "wall_seconds") + tuple(_SCALARS) \
+    + tuple(_REFINE) + tuple(_TRAJ)
+_REFINED_KEYS = ("nodes", "t", "X", "U", "acl", "binding_force")
+
+
+def rewrite_shard(src: str | os.PathLike, out: str | os.PathLike, *, replace: Iterable = (),
+                  update: Mapping[int, Mapping[str, Any]] | None = None, provenance: Mapping[str, Any] | None = None,
+                  deterministic: bool = False) -> Path:
+    """Write a copy of shard ``src`` to ``out`` (atomic) with some landings changed: each
+    LandingResult of ``replace`` takes the place of the stored landing of its index (every
+    dataset of it); ``update`` maps an index to new values of its scalar datasets (``attempts``,
+    ``iterations``, ``wall_seconds``, ``certified``, ``certify_tie``). ``provenance`` entries are
+    added to (or replace) the root attributes. Every other landing is copied unchanged, so an
+    empty change writes the same content (:func:`content_hash`). Raises ``ValueError`` for an
+    index the shard does not hold or a replacement on another mesh."""
+    verify_content(src)
+    with _reading(src) as f:
+        attrs = {k: _py(v) for k, v in f.attrs.items()}
+        b = _read_block(f)
+        t = f["trajectories/t"][()]
+    pos = {int(i): j for j, i in enumerate(b["index"])}
+    rep = sorted(replace, key=lambda r: int(r.index))
+    for i in [int(r.index) for r in rep] + [int(i) for i in (update or {})]:
+        if i not in pos:
+            raise ValueError(f"{src}: holds no landing {i} (it holds {min(pos)}..{max(pos)})")
+    b["timing"] = dict(b["timing"])
+    if rep:
+        t_new, nb = _results_block(rep)
+        if not np.array_equal(t_new, t):
+            raise ValueError(f"{src}: a replacement landing's mesh ({t_new.size} nodes) differs from the shard's "
+                             f"({t.size} nodes)")
+        M = max(b["refined"]["M"], nb["refined"]["M"])
+        b["refined"], nb["refined"] = _pad_refined(b["refined"], M), _pad_refined(nb["refined"], M)
+        n = b["index"].size
+        for k, v in nb["timing"].items():
+            b["timing"].setdefault(_timing_name(k), np.full(n, np.nan))
+        for r, i in enumerate(nb["index"]):
+            j = pos[int(i)]
+            for k in _ROW_KEYS:
+                b[k][j] = nb[k][r]
+            for k in _STRINGS:
+                b[k][j] = nb[k][r]
+            for k in _REFINED_KEYS:
+                b["refined"][k][j] = nb["refined"][k][r]
+            for k in b["timing"]:
+                b["timing"][k][j] = np.nan
+            for k, v in nb["timing"].items():
+                b["timing"][_timing_name(k)][j] = v[r]
+    for i, vals in (update or {}).items():
+        j = pos[int(i)]
+        for k, v in vals.items():
+            if k not in ("attempts", "iterations", "wall_seconds", "certified", "certify_tie"):
+                raise ValueError(f"rewrite_shard: cannot update {k!r} (only attempts, iterations, wall_seconds, "
+                                 "certified, certify_tie)")
+            b[k][j] = ";".join(map(str, v)) if k == "attempts" and not isinstance(v, str) else v
+    prov = {k: v for k, v in attrs.items() if k not in RESERVED}
+    prov.update(provenance or {})
+    start, stop = int(attrs["index_start"]), int(attrs["index_stop"])
+    shapes = {k: b[k].shape[1:] for k in _TRAJ}
+    with _atomic(out) as tmp:
+        with _open(tmp, "w", track_order=True) as fo:
+            _create_layout(fo, stop - start, t, shapes, sorted(b["timing"]), _root_attrs(prov, start, stop, deterministic),
+                           b["refined"]["M"])
+            _write_block(fo, 0, b)
+    return Path(out)
 
 
 def _check_format(f: h5py.File, path) -> None:
