@@ -27,6 +27,7 @@ include: "workflow/rules/coherence.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/animation.smk"
 include: "workflow/rules/sweep.smk"
+include: "workflow/rules/risk.smk"
 include: "workflow/rules/export.smk"
 
 

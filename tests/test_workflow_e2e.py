@@ -108,13 +108,20 @@ def test_every_output_exists(study):
             assert (r / "animations" / f"{a}.gif.html").stat().st_size > (r / "animations" / f"{a}.gif").stat().st_size
             assert "SYNTHETIC" in (r / "animations" / f"{a}.gif.caption.txt").read_text()
         assert (r / "medoids.json").is_file()
+        risk = json.loads((r / "risk.json").read_text())  # the tiny study: too few landings to fit
+        assert risk["components"][0] == "eps_trunk" and risk["all"]["n"] >= 0 and risk["synthetic_recording"]
+        assert "SYNTHETIC" in (r / "figures" / "fig_risk.caption.txt").read_text()
     base = study / "results" / "base"
     for name in ("reference.h5", "reference.json", "perturbations.csv", "landings.h5", "shards/shard_0.h5",
                  "shards/shard_1.h5", "benchmarks/reference.tsv", "benchmarks/shard_0.tsv"):
         assert (base / name).is_file(), name
     assert not (study / "results" / "low_threshold" / "landings.h5").exists()  # reused, not re-solved
-    for name in ("sweep.csv", "sweep.md", "fig_sweep.pdf", "fig_sweep.png"):
+    for name in ("sweep.csv", "sweep.md", "fig_sweep.pdf", "fig_sweep.png", "paired.json", "fig_paired.png"):
         assert (study / "results" / "sweep" / name).stat().st_size > 0
+    paired = json.loads((study / "results/sweep/paired.json").read_text())
+    low = paired["variants"]["low_threshold"]  # the same landings at 1000 N: nothing ceases to be injury prone
+    assert low["became_non_injury_prone"] == [] and low["table"]["base_only"] == 0
+    assert low["peak_difference"]["hl_shift"] in (0.0, None)  # the same solves: the same peaks
     rec = json.loads((base / "recording.json").read_text())
     assert rec["synthetic"] is True and rec["sampling_rate_hz"] == pytest.approx(200.0)
     assert rec["touchdown_s"] > rec["start_s"]
@@ -371,13 +378,15 @@ def test_changing_a_figure_or_analysis_setting_reruns_no_solve(study, tmp_path):
     for name, change, allowed in (
             ("dpi", {"figures": {"dpi": 90}}, {"fig_model", "fig_peak_histograms", "fig_posture_boxplots",
                                                "fig_medoid_stick_figures", "fig_reference_acl", "fig_convergence",
-                                               "fig_acl_decomposition", "sweep", "all"}),
+                                               "fig_acl_decomposition", "sweep", "risk_model", "compare_variants",
+                                               "all"}),
             ("threshold", {"study": {"threshold": 1500.0}}, {"classify", "statistics", "fig_peak_histograms",
                                                             "fig_posture_boxplots", "fig_medoid_stick_figures",
                                                             "fig_reference_acl", "fig_convergence", "medoids",
                                                             "coherence", "fig_acl_decomposition",
                                                             "animate_reference",
-                                                            "animate_medoid", "export_medoids", "sweep", "all"})):
+                                                            "animate_medoid", "export_medoids", "sweep", "risk_model",
+                                                            "compare_variants", "all"})):
         (tree / f"config/{name}.yaml").write_text(yaml.safe_dump({**cfg, **{k: {**cfg.get(k, {}), **v}
                                                                             for k, v in change.items()}}))
         dry = snakemake(tree, "-n", "--cores", "2", "--configfile", f"config/{name}.yaml")

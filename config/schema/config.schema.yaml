@@ -604,3 +604,10 @@ properties:
         ocp:
           description: keys of the ocp section (partial), merged over the base ocp
           type: object
+        noise_floor:
+          description: >-
+            true for a variant that differs from base only in a solver option that must not change
+            the answer (e.g. another MUMPS ordering): its changes against base are the numerical
+            noise floor of every paired comparison (rule compare_variants). At most one variant.
+          type: boolean
+          default: false

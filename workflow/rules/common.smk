@@ -59,6 +59,13 @@ pipeline.check_recordings(VARIANTS)
 SYNTHETIC = pipeline.recording_is_synthetic(config["recording"]["path"])
 
 SWEEP = [name for name in VARIANTS if name != "base"]
+# The sweep variant that differs from base only in a solver option that must not change the answer
+# (sweep.<name>.noise_floor): the numerical noise floor of every paired comparison (rule
+# compare_variants); at most one.
+_NOISE = [name for name, spec in (config.get("sweep") or {}).items() if spec.get("noise_floor")]
+if len(_NOISE) > 1:
+    raise ValueError(f"config: sweep variants {_NOISE} all set noise_floor: true; expected at most one")
+NOISE_FLOOR = _NOISE[0] if _NOISE else None
 
 
 def _first_variant_with(key):
@@ -218,6 +225,8 @@ localrules:
     fig_sensitivity,
     export_medoids,
     sweep,
+    risk_model,
+    compare_variants,
 
 
 FIGURES = ["fig1_model", "fig2_peak_histograms", "fig3ab_posture_boxplots", "fig3cd_medoid_stick_figures",
@@ -249,14 +258,16 @@ def variant_targets(variant):
     ext = VARIANTS[variant]["figures"]["animation"]["format"]
     out += [f"results/{variant}/animations/{a}.{ext}{tail}" for a in ANIMATIONS
             for tail in ("", ".html", ".caption.txt")]
-    out += [f"results/{variant}/medoids.json", f"results/{variant}/coherence.json"]
+    out += [f"results/{variant}/medoids.json", f"results/{variant}/coherence.json", f"results/{variant}/risk.json"]
+    out += [f"results/{variant}/figures/fig_risk.{ext}" for ext in ("pdf", "png", "caption.txt")]
     return out
 
 
 def all_targets():
     out = [t for v in VARIANTS for t in variant_targets(v)]
     if SWEEP:
-        out += ["results/sweep/sweep.csv", "results/sweep/sweep.md", "results/sweep/fig_sweep.png"]
+        out += ["results/sweep/sweep.csv", "results/sweep/sweep.md", "results/sweep/fig_sweep.png",
+                "results/sweep/paired.json", "results/sweep/fig_paired.png"]
     if os.path.exists("bench/results/sensitivity.json"):
         out += ["results/sensitivity/fig_sensitivity.png"]
     return out

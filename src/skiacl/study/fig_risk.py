@@ -1,0 +1,190 @@
+"""Figures beyond the paper: the risk model over ε and the paired comparison of variants.
+
+* :func:`fig_risk`: the predicted probability of an injury-prone landing over the two most
+  influential perturbation components (the others at 0) with every included landing drawn at
+  its own perturbation, coloured by class (numerically uncertain ones apart); beside it one
+  partial-dependence curve per component with its pointwise interval.
+* :func:`fig_paired`: per sweep variant, each landing's change of its deciding peak ACL force
+  against base (N) over base's peak, the class changes marked, the noise floor's range shaded.
+"""
+from __future__ import annotations
+
+import os
+from typing import Mapping
+
+import numpy as np
+import pandas as pd
+
+from .risk import COMPONENTS, LogisticFit, partial_dependence, probability_map
+
+__all__ = ["fit_from_json", "fig_risk", "risk_caption", "fig_paired", "paired_caption"]
+
+UNCERTAIN = "#999999"
+
+
+def fit_from_json(block: Mapping) -> LogisticFit:
+    """The LogisticFit stored in a risk.json block (``params``, ``cov``)."""
+    return LogisticFit(COMPONENTS, np.asarray(block["params"], dtype=float), np.asarray(block["cov"], dtype=float),
+                       block["log_likelihood"], block["n"], block["status"] == "fitted")
+
+
+def _f(v, spec: str = ".2f") -> str:
+    return "n/a" if v is None else format(float(v), spec)
+
+
+def _label(c: str) -> str:
+    return c[4:].replace("_r", " (right)").replace("_l", " (left)")
+
+
+def fig_risk(classification: pd.DataFrame, risk: Mapping, *, caption_note: str, out: str | os.PathLike | None = None):
+    """The risk figure of one study (``risk`` as written to risk.json)."""
+    from matplotlib.figure import Figure
+
+    from .figures import LEFT, RIGHT, _finish, _style
+    blk = risk["all"]
+    with _style():
+        fig = Figure(figsize=(10.5, 4.4), constrained_layout=True)
+        if blk.get("status") != "fitted":
+            ax = fig.add_subplot()
+            ax.text(0.5, 0.5, f"risk model not fitted: {blk['status']}", ha="center", va="center")
+            ax.set_axis_off()
+            return _finish(fig, caption_note, out)
+        fit = fit_from_json(blk)
+        sd = {c["name"]: c["sd_deg"] for c in blk["components"]}
+        i, j = (COMPONENTS.index(c) for c in blk["most_influential"])
+        gs = fig.add_gridspec(2, 6)
+        ax = fig.add_subplot(gs[:, :2])
+        g = np.linspace(-3, 3, 121)
+        m = probability_map(fit, i, j, g)
+        cs = ax.contourf(g * sd[COMPONENTS[j]], g * sd[COMPONENTS[i]], m, levels=np.linspace(0, 1, 11), cmap="RdBu_r",
+                         alpha=0.75)
+        fig.colorbar(cs, ax=ax, label="P(injury prone), others at 0", shrink=0.8)
+        inc = classification[classification["included"].astype(bool)]
+        unc = inc["numerically_uncertain"].astype(bool) if "numerically_uncertain" in inc else np.zeros(len(inc), bool)
+        ip = inc["injury_prone"].astype(bool)
+        for mask, col, lab in ((ip & ~unc, RIGHT, "injury prone"), (~ip & ~unc, LEFT, "not injury prone"),
+                               (unc, UNCERTAIN, "numerically uncertain")):
+            if mask.any():
+                ax.scatter(inc.loc[mask, COMPONENTS[j]], inc.loc[mask, COMPONENTS[i]], s=12, c=col,
+                           edgecolors="k", linewidths=0.3, label=lab)
+        ax.set_xlabel(f"ε {_label(COMPONENTS[j])} (deg)")
+        ax.set_ylabel(f"ε {_label(COMPONENTS[i])} (deg)")
+        ax.legend(loc="lower left", fontsize=6, frameon=True)
+        for k, c in enumerate(COMPONENTS):
+            a = fig.add_subplot(gs[k // 4, 2 + k % 4])
+            p, lo, hi = partial_dependence(fit, k, g, float(risk["confidence"]))
+            x = g * sd[c]
+            a.fill_between(x, lo, hi, color=RIGHT, alpha=0.2, lw=0)
+            a.plot(x, p, color=RIGHT, lw=1.2)
+            row = blk["components"][k]
+            a.set_title(f"{_label(c)}: OR {_f(row['odds_ratio'])}/SD, p {_f(row['lr_pvalue'], '.2g')}", fontsize=7)
+            a.set_ylim(0, 1)
+            a.set_xlabel("ε (deg)", fontsize=7)
+            if k % 4 == 0:
+                a.set_ylabel("P(injury prone)", fontsize=7)
+        cv = blk.get("cv") or {}
+        a = fig.add_subplot(gs[1, 5])
+        a.set_axis_off()
+        if cv.get("logistic_auc") is not None:
+            a.text(0.0, 0.6, f"cross-validated AUC ({cv['folds']} folds)\nlogistic {cv['logistic_auc']:.2f}\n"
+                   f"boosted trees {cv['boosting_auc']:.2f}", fontsize=7, va="center")
+    return _finish(fig, caption_note, out)
+
+
+def risk_caption(risk: Mapping, synthetic: bool) -> str:
+    """Caption of :func:`fig_risk`, with the fit's numbers."""
+    from .figures import _SYNTHETIC
+    blk = risk["all"]
+    text = ("Risk model over the perturbation: a logistic regression of the landing's class on the seven "
+            "perturbation components, each standardised by its SD over the landings. Left: the predicted "
+            "probability of an injury-prone landing over the two most influential components (the others at 0), "
+            "each included landing drawn at its own perturbation. Right: the probability along each component "
+            f"(the others at 0) with its pointwise {100 * risk['confidence']:.0f} % interval (delta method); "
+            "OR: odds ratio per SD, p: likelihood-ratio test of the component.")
+    if "components" in blk:
+        top = ", ".join(f"{_label(c)} OR {_f(r['odds_ratio'])} ({_f(r['or_ci_low'])}-{_f(r['or_ci_high'])})"
+                        for c in blk["most_influential"] for r in blk["components"] if r["name"] == c)
+        text += f" {blk['n']} landings, {blk['n_injury_prone']} injury prone; strongest: {top}."
+        cv = blk.get("cv") or {}
+        if cv.get("logistic_auc") is not None:
+            text += (f" Cross-validated AUC: logistic {cv['logistic_auc']:.2f}, boosted trees "
+                     f"{cv['boosting_auc']:.2f}.")
+        w = risk["without_uncertain"]
+        if risk["n_uncertain"] and "most_influential" in w:
+            text += (f" Without the {risk['n_uncertain']} numerically uncertain landings the strongest "
+                     f"component is {_label(w['most_influential'][0])} (see risk.json).")
+    else:
+        text += f" {blk['n']} landings, {blk['n_injury_prone']} injury prone: {blk.get('status')}."
+    text += (" Sampling uncertainty: the intervals; numerical uncertainty: the uncertain landings, drawn grey and "
+             "fitted without in risk.json. The model describes this musculoskeletal model under this "
+             "perturbation distribution.")
+    return (_SYNTHETIC + text) if synthetic else text
+
+
+def fig_paired(paired: Mapping, base_class: pd.DataFrame, *, caption_note: str, out: str | os.PathLike | None = None):
+    """One panel per variant: change of the deciding peak (variant - base, N) per landing against
+    base's peak; class changes marked; the noise floor's central 95 % of changes shaded."""
+    from matplotlib.figure import Figure
+
+    from .figures import LEFT, RIGHT, _finish, _style
+    names = [v for v in paired["variants"] if v != paired.get("noise_floor_variant")] or list(paired["variants"])
+    peaks = base_class.set_index("index")["peak_acl_max"]
+    thr = float(paired["threshold_base"])
+    nf = paired.get("noise_floor_variant")
+    band = None
+    if nf:
+        d = np.array(list(paired["variants"][nf]["peak_difference_per_landing"].values()), float)
+        if d.size:
+            band = np.percentile(d, [2.5, 97.5])
+    with _style():
+        fig = Figure(figsize=(4.2 * len(names), 3.6), constrained_layout=True)
+        for k, v in enumerate(names):
+            ax = fig.add_subplot(1, len(names), k + 1)
+            r = paired["variants"][v]
+            per = r["peak_difference_per_landing"]
+            idx = np.array([int(i) for i in per], int)
+            x, y = peaks.reindex(idx).to_numpy(float), np.array(list(per.values()), float)
+            if band is not None:
+                ax.axhspan(band[0], band[1], color="#bbbbbb", alpha=0.5, lw=0, label=f"noise floor ({nf}), 95 %")
+            ax.scatter(x, y, s=8, c="k", alpha=0.6, lw=0, label="landing")
+            up, down = set(r["became_injury_prone"]), set(r["became_non_injury_prone"])
+            for sel, col, mk, lab in ((up, RIGHT, "^", "became injury prone"), (down, LEFT, "v", "became not injury prone")):
+                msk = np.isin(idx, list(sel))
+                if msk.any():
+                    ax.scatter(x[msk], y[msk], s=30, c=col, marker=mk, label=lab)
+            ax.axvline(thr, color="k", lw=0.6, ls="--")
+            ax.axhline(0, color="k", lw=0.6)
+            pdiff = r["peak_difference"]
+            hl = "" if pdiff.get("hl_shift") is None else (
+                f"HL {pdiff['hl_shift']:.0f} N ({pdiff['hl_ci_low']:.0f} to {pdiff['hl_ci_high']:.0f})")
+            ax.set_title(f"{v}: {hl}", fontsize=8)
+            ax.set_xlabel("base deciding peak ACL force (N)")
+            ax.set_ylabel("variant - base (N)")
+            ax.legend(fontsize=6, frameon=False, loc="best")
+    return _finish(fig, caption_note, out)
+
+
+def paired_caption(paired: Mapping, synthetic: bool) -> str:
+    """Caption of :func:`fig_paired`."""
+    from .figures import _SYNTHETIC
+    text = ("Paired comparison of each sweep variant with base over the same landings (the same perturbation per "
+            "landing): the change of each landing's deciding peak ACL force against base's peak (dashed: the "
+            "threshold), with the landings whose class changed marked; HL: the Hodges-Lehmann shift with its "
+            f"{100 * paired['confidence']:.0f} % interval (sampling uncertainty).")
+    nf = paired.get("noise_floor_variant")
+    if nf:
+        text += (f" Shaded: the central 95 % of the changes of the noise-floor variant ({nf}), which differs from "
+                 "base only in a solver option that must not change the answer: the numerical uncertainty of a "
+                 "paired comparison.")
+    for v, r in paired["variants"].items():
+        fd = r["fraction_difference"]
+        if fd is None or not np.isfinite(fd):
+            continue
+        text += (f" {v}: {len(r['became_injury_prone'])} became injury prone, {len(r['became_non_injury_prone'])} "
+                 f"ceased to be (McNemar exact p = {r['mcnemar_exact_pvalue']:.2g}); fraction difference "
+                 f"{100 * fd:+.1f} points ({100 * r['fraction_difference_ci_low']:+.1f} to "
+                 f"{100 * r['fraction_difference_ci_high']:+.1f}, Newcombe paired)")
+        if "above_noise_floor" in r:
+            text += "; above the noise floor" if r["above_noise_floor"] else "; NOT above the noise floor"
+        text += "."
+    return (_SYNTHETIC + text) if synthetic else text

@@ -1,0 +1,177 @@
+"""Which perturbations make a landing injury prone: a risk model over the perturbation ε.
+
+The study's landings differ only in their perturbation at t1 (seven components, deg, POSTURE
+order). A logistic regression of the class (injury prone or not) on the standardised components
+(z = ε / SD, the SDs of the landings fitted) gives an odds ratio per SD for each component with
+its Wald 95 % interval, and a likelihood-ratio test of each component (the model refitted
+without it; chi-square with 1 degree of freedom). statsmodels fits it (``Logit``, Newton's
+method).
+
+Whether a linear logit misses structure (an interaction such as trunk × hip, a threshold in one
+component) is checked by cross-validation: the out-of-fold AUC of the logistic model against that
+of gradient-boosted trees (scikit-learn), both on the same stratified folds. A boosting AUC well
+above the logistic one says the linear model misses structure; equal AUCs say it does not (on
+this many landings).
+
+The model describes this musculoskeletal model under this perturbation distribution. It says
+nothing of real skiers while the recording is synthetic.
+"""
+from __future__ import annotations
+
+import warnings
+from typing import Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from ..ocp.settings import POSTURE
+
+__all__ = ["COMPONENTS", "LogisticFit", "standardise", "fit_logistic", "cv_auc", "probability_map",
+           "partial_dependence", "risk_analysis"]
+
+COMPONENTS = tuple(f"eps_{p}" for p in POSTURE)
+
+
+def standardise(df: pd.DataFrame, columns: Sequence[str] = COMPONENTS) -> tuple[np.ndarray, np.ndarray]:
+    """(z, sd): the columns (deg) divided by their sample SD (ddof 1), not centred (ε = 0 is the
+    unperturbed landing and stays z = 0); sd in deg."""
+    x = df[list(columns)].to_numpy(float)
+    sd = x.std(axis=0, ddof=1)
+    if np.any(~np.isfinite(sd)) or np.any(sd <= 0):
+        bad = [c for c, s in zip(columns, sd) if not (np.isfinite(s) and s > 0)]
+        raise ValueError(f"risk model: components {bad} do not vary over the landings fitted")
+    return x / sd, sd
+
+
+class LogisticFit:
+    """A fitted logistic model: intercept then one coefficient per component (per SD)."""
+
+    def __init__(self, names: Sequence[str], params: np.ndarray, cov: np.ndarray, llf: float, n: int,
+                 converged: bool):
+        self.names, self.params, self.cov = list(names), np.asarray(params, float), np.asarray(cov, float)
+        self.llf, self.n, self.converged = float(llf), int(n), bool(converged)
+
+    def linear(self, z: np.ndarray) -> np.ndarray:
+        """The linear predictor (logit) at standardised points z (m, k)."""
+        return self.params[0] + np.asarray(z, float) @ self.params[1:]
+
+    def probability(self, z: np.ndarray) -> np.ndarray:
+        """Predicted probability of injury prone at z (m, k)."""
+        return 1.0 / (1.0 + np.exp(-self.linear(z)))
+
+
+def _logit(y: np.ndarray, z: np.ndarray):
+    import statsmodels.api as sm
+    X = sm.add_constant(np.asarray(z, float), has_constant="add")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # convergence / separation warnings: recorded in `converged`
+        res = sm.Logit(np.asarray(y, float), X).fit(disp=0, maxiter=200, method="newton")
+    return res
+
+
+def _num(v: float) -> float | None:
+    """A finite float, or None (JSON null) for an infinite or undefined one (separation)."""
+    v = float(v)
+    return v if np.isfinite(v) else None
+
+
+def fit_logistic(y: np.ndarray, z: np.ndarray, names: Sequence[str], confidence: float = 0.95) -> tuple[LogisticFit, list]:
+    """Fit logit P(y) = b0 + z b. Returns the fit and, per component, a dict: name, coef (per SD),
+    se, odds_ratio, or_ci_low, or_ci_high (Wald, ``confidence``), lr_chi2 and lr_pvalue (the model
+    without the component, chi-square 1 df)."""
+    from scipy import stats
+    y, z = np.asarray(y, float), np.asarray(z, float)
+    res = _logit(y, z)
+    conv = bool(res.mle_retvals.get("converged", False))
+    fit = LogisticFit(names, res.params, res.cov_params(), res.llf, y.size, conv)
+    q = stats.norm.ppf(0.5 + confidence / 2)
+    se = np.sqrt(np.diag(fit.cov))
+    rows = []
+    for j, name in enumerate(names):
+        reduced = _logit(y, np.delete(z, j, axis=1))
+        chi2 = max(0.0, 2.0 * (fit.llf - reduced.llf))
+        b, s = fit.params[j + 1], se[j + 1]
+        with np.errstate(over="ignore", invalid="ignore"):
+            rows.append({"name": name, "coef": _num(b), "se": _num(s), "odds_ratio": _num(np.exp(b)),
+                         "or_ci_low": _num(np.exp(b - q * s)), "or_ci_high": _num(np.exp(b + q * s)),
+                         "lr_chi2": _num(chi2), "lr_pvalue": _num(stats.chi2.sf(chi2, 1))})
+    return fit, rows
+
+
+def cv_auc(y: np.ndarray, z: np.ndarray, *, folds: int = 5, seed: int = 0) -> dict:
+    """Out-of-fold AUC of the logistic model and of gradient-boosted trees on the same stratified
+    folds (scikit-learn; ``seed`` fixes the folds and the trees). Fewer folds when a class has
+    fewer landings than ``folds``; None when a class has fewer than 2."""
+    from sklearn.ensemble import HistGradientBoostingClassifier
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.metrics import roc_auc_score
+    from sklearn.model_selection import StratifiedKFold
+    y = np.asarray(y, int)
+    k = int(min(folds, np.bincount(y, minlength=2).min()))
+    if k < 2:
+        return {"folds": k, "logistic_auc": None, "boosting_auc": None}
+    cv = StratifiedKFold(n_splits=k, shuffle=True, random_state=seed)
+    p_log, p_gb = np.empty(y.size), np.empty(y.size)
+    for tr, te in cv.split(z, y):
+        lr = LogisticRegression(C=np.inf, max_iter=1000).fit(z[tr], y[tr])  # unpenalised, as the fit
+        p_log[te] = lr.predict_proba(z[te])[:, 1]
+        gb = HistGradientBoostingClassifier(max_depth=3, learning_rate=0.1, max_iter=200, random_state=seed)
+        p_gb[te] = gb.fit(z[tr], y[tr]).predict_proba(z[te])[:, 1]
+    return {"folds": k, "logistic_auc": float(roc_auc_score(y, p_log)), "boosting_auc": float(roc_auc_score(y, p_gb))}
+
+
+def probability_map(fit: LogisticFit, i: int, j: int, grid: np.ndarray) -> np.ndarray:
+    """Predicted probability on grid x grid (standardised) of components i (rows) and j
+    (columns), the other components at 0 (unperturbed)."""
+    g = np.asarray(grid, float)
+    zi, zj = np.meshgrid(g, g, indexing="ij")
+    z = np.zeros((zi.size, len(fit.names)))
+    z[:, i], z[:, j] = zi.ravel(), zj.ravel()
+    return fit.probability(z).reshape(zi.shape)
+
+
+def partial_dependence(fit: LogisticFit, i: int, grid: np.ndarray, confidence: float = 0.95) -> tuple:
+    """(p, lo, hi): predicted probability along component i (standardised grid), the others at 0,
+    with its pointwise interval (delta method on the logit, then mapped to probability)."""
+    from scipy import stats
+    g = np.asarray(grid, float)
+    X = np.zeros((g.size, len(fit.names) + 1))
+    X[:, 0], X[:, i + 1] = 1.0, g
+    eta = X @ fit.params
+    se = np.sqrt(np.einsum("mi,ij,mj->m", X, fit.cov, X))
+    q = stats.norm.ppf(0.5 + confidence / 2)
+    sig = lambda v: 1.0 / (1.0 + np.exp(-v))  # noqa: E731
+    return sig(eta), sig(eta - q * se), sig(eta + q * se)
+
+
+def _one_fit(df: pd.DataFrame, confidence: float, seed: int) -> dict:
+    y = df["injury_prone"].to_numpy(bool)
+    out: dict = {"n": int(len(df)), "n_injury_prone": int(y.sum())}
+    if y.sum() < 2 or (~y).sum() < 2:
+        out["status"] = "not fitted: fewer than 2 landings in a class"
+        return out
+    z, sd = standardise(df)
+    fit, rows = fit_logistic(y, z, COMPONENTS, confidence)
+    out["cv"] = cv_auc(y, z, seed=seed)
+    if not fit.converged:  # (quasi-)separation: the maximum-likelihood estimate does not exist
+        out["status"] = ("not estimable: the fit does not converge (the classes are separated by a combination "
+                         "of the components, typical of few landings per component)")
+        return out
+    for r, s in zip(rows, sd):
+        r["sd_deg"] = float(s)
+    order = sorted(range(len(rows)), key=lambda j: (rows[j]["lr_pvalue"] is None, rows[j]["lr_pvalue"] or 0.0))
+    out.update({"status": "fitted", "intercept": float(fit.params[0]), "log_likelihood": fit.llf,
+                "components": rows, "params": [_num(v) for v in fit.params],
+                "cov": [[_num(v) for v in r] for r in fit.cov], "most_influential": [COMPONENTS[j] for j in order[:2]]})
+    return out
+
+
+def risk_analysis(classification: pd.DataFrame, *, confidence: float = 0.95, seed: int = 0) -> dict:
+    """The risk model of one study (its classification table): fitted on every included landing
+    (``all``) and without the numerically uncertain ones (``without_uncertain``)."""
+    inc = classification[classification["included"].astype(bool)]
+    unc = inc["numerically_uncertain"].astype(bool) if "numerically_uncertain" in inc else \
+        pd.Series(False, index=inc.index)
+    return {"components": list(COMPONENTS), "confidence": float(confidence), "cv_seed": int(seed),
+            "n_uncertain": int(unc.sum()), "uncertain_indices": inc.loc[unc, "index"].astype(int).tolist(),
+            "all": _one_fit(inc, confidence, seed), "without_uncertain": _one_fit(inc[~unc], confidence, seed)}

@@ -1,0 +1,167 @@
+"""The risk model over ε (skiacl.study.risk) and the paired comparison of variants
+(skiacl.study.paired), against data simulated from known models and against statsmodels and
+scipy. Every random number comes from a fixed seed (numpy's PCG64 and its normal generator give
+the same stream on every CPU), and each check is a property with a wide margin at that seed."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from skiacl.study.paired import (compare_pair, hodges_lehmann, mcnemar_exact, newcombe_paired_ci, paired_table,
+                                 signed_rank_cdf, wilcoxon_hl)
+from skiacl.study.risk import COMPONENTS, cv_auc, fit_logistic, partial_dependence, probability_map, risk_analysis
+
+BETA = np.array([0.9, -0.6, 0.0, 0.0, 0.4, 0.0, 0.0])  # per SD, the seven components
+B0 = -1.0
+
+
+def simulate(n: int, seed: int, interaction: bool = False):
+    rng = np.random.default_rng(seed)
+    z = rng.standard_normal((n, 7))
+    eta = (1.5 * z[:, 0] * z[:, 1] - 0.5) if interaction else (B0 + z @ BETA)
+    y = rng.random(n) < 1.0 / (1.0 + np.exp(-eta))
+    return z, y
+
+
+# ----------------------------------------------------------------------------- risk model
+def test_logistic_fit_recovers_known_coefficients_within_their_intervals():
+    """Data from logit P = -1 + z BETA (n = 3000): each true coefficient lies in its 99 % Wald
+    interval, the likelihood-ratio test finds the three real effects (p < 1e-6) and not the
+    four null ones (p > 0.001)."""
+    z, y = simulate(3000, 1)
+    fit, rows = fit_logistic(y, z, COMPONENTS, confidence=0.99)
+    assert fit.converged
+    for r, b in zip(rows, BETA):
+        assert r["or_ci_low"] <= np.exp(b) <= r["or_ci_high"], r
+        assert (r["lr_pvalue"] < 1e-6) if b != 0 else (r["lr_pvalue"] > 1e-3), r
+    assert fit.params[0] == pytest.approx(B0, abs=0.15)
+
+
+def test_lr_statistic_matches_statsmodels_nested_models():
+    import statsmodels.api as sm
+    z, y = simulate(500, 2)
+    fit, rows = fit_logistic(y, z, COMPONENTS)
+    full = sm.Logit(y.astype(float), sm.add_constant(z)).fit(disp=0)
+    red = sm.Logit(y.astype(float), sm.add_constant(np.delete(z, 0, axis=1))).fit(disp=0)
+    assert rows[0]["lr_chi2"] == pytest.approx(2 * (full.llf - red.llf), rel=1e-8)
+    assert rows[0]["coef"] == pytest.approx(full.params[1], rel=1e-8)
+
+
+def test_boosting_sees_an_interaction_the_linear_model_misses():
+    """y depends on z_trunk * z_hip only: the boosted trees' out-of-fold AUC is well above the
+    logistic model's (which is near 0.5: no main effect); on linear data the trees find nothing
+    more (their AUC is not above the logistic model's)."""
+    z, y = simulate(1500, 3, interaction=True)
+    cv = cv_auc(y, z, seed=1)
+    assert cv["boosting_auc"] > cv["logistic_auc"] + 0.12 and cv["logistic_auc"] < 0.6
+    z, y = simulate(1500, 4)
+    cv = cv_auc(y, z, seed=1)
+    assert cv["boosting_auc"] <= cv["logistic_auc"] + 0.02 and cv["logistic_auc"] > 0.7
+
+
+def test_partial_dependence_and_map_follow_the_fit():
+    z, y = simulate(1000, 5)
+    fit, _ = fit_logistic(y, z, COMPONENTS)
+    g = np.linspace(-2, 2, 9)
+    p, lo, hi = partial_dependence(fit, 0, g)
+    assert np.all(lo <= p) and np.all(p <= hi) and np.all(np.diff(p) > 0)  # trunk raises the risk
+    assert p[4] == pytest.approx(1 / (1 + np.exp(-fit.params[0])))  # z = 0: the intercept
+    m = probability_map(fit, 0, 1, g)
+    assert m[4, 4] == pytest.approx(p[4]) and np.allclose(m[:, 4], p)
+
+
+def test_risk_analysis_fits_with_and_without_the_uncertain_landings():
+    z, y = simulate(400, 6)
+    sd = np.array([9.2, 9.4, 8.7, 5.2, 9.4, 8.7, 5.2])
+    df = pd.DataFrame(z * sd, columns=list(COMPONENTS))
+    df["index"], df["included"], df["injury_prone"] = np.arange(400), True, y
+    df["numerically_uncertain"] = np.arange(400) % 10 == 0
+    df.loc[3, "included"] = False
+    out = risk_analysis(df, seed=2)
+    assert out["all"]["n"] == 399 and out["without_uncertain"]["n"] == 399 - 40
+    assert out["n_uncertain"] == 40 and out["uncertain_indices"][:2] == [0, 10]
+    assert out["all"]["most_influential"] == ["eps_trunk", "eps_hip_r"]
+    # standardised by the landings' SDs: the odds ratio is per SD whatever the units
+    assert out["all"]["components"][0]["odds_ratio"] == pytest.approx(np.exp(BETA[0]), rel=0.35)
+
+
+def test_a_separated_sample_is_reported_not_estimable():
+    """Few landings whose classes a component splits exactly: no maximum-likelihood estimate
+    exists, and the fit says so instead of reporting infinite odds ratios."""
+    rng = np.random.default_rng(9)
+    z = rng.standard_normal((20, 7))
+    df = pd.DataFrame(z * 9.0, columns=list(COMPONENTS))
+    df["index"], df["included"], df["injury_prone"] = np.arange(20), True, z[:, 0] > 0.3
+    out = risk_analysis(df, seed=1)
+    assert out["all"]["status"].startswith("not estimable") and "components" not in out["all"]
+
+
+# ----------------------------------------------------------------------------- paired comparison
+def test_mcnemar_matches_statsmodels():
+    from statsmodels.stats.contingency_tables import mcnemar
+    for a, b, c, d in ((30, 7, 1, 62), (10, 3, 3, 84), (5, 0, 6, 89), (0, 0, 0, 10)):
+        ref = mcnemar(np.array([[a, b], [c, d]]), exact=True).pvalue if b + c else 1.0
+        assert mcnemar_exact(b, c) == pytest.approx(ref, rel=1e-12)
+
+
+def test_newcombe_paired_without_correlation_is_the_independent_newcombe_interval():
+    """When ad = bc (phi = 0) method 10 reduces to Newcombe's hybrid score interval for two
+    independent proportions, which statsmodels implements (method 'newcomb')."""
+    from statsmodels.stats.proportion import confint_proportions_2indep
+    for a, b, c, d in ((20, 20, 30, 30), (6, 12, 9, 18), (2, 8, 4, 16)):
+        assert a * d == b * c
+        n = a + b + c + d
+        diff, lo, hi = newcombe_paired_ci(a, b, c, d)
+        ref = confint_proportions_2indep(a + c, n, a + b, n, method="newcomb", compare="diff")
+        assert diff == pytest.approx((c - b) / n)
+        assert (lo, hi) == pytest.approx(tuple(ref), abs=1e-12)
+
+
+def test_newcombe_paired_interval_covers_at_its_level():
+    """Coverage of the 95 % interval over 4000 simulated paired studies (n = 200, correlated
+    classes, true difference 0.05): within 0.93-0.97 (Newcombe reports near-nominal coverage)."""
+    rng = np.random.default_rng(7)
+    probs = np.array([0.15, 0.05, 0.10, 0.70])  # both, base only, variant only, neither
+    true = probs[2] - probs[1]
+    hit = 0
+    for _ in range(4000):
+        a, b, c, d = rng.multinomial(200, probs)
+        _, lo, hi = newcombe_paired_ci(a, b, c, d)
+        hit += lo <= true <= hi
+    assert 0.93 <= hit / 4000 <= 0.97
+
+
+def test_signed_rank_distribution_and_hodges_lehmann_agree_with_scipy():
+    """The exact null distribution sums to 1 and is symmetric; the Hodges-Lehmann interval's
+    ends are where scipy's exact Wilcoxon test of d - shift crosses alpha = 0.05."""
+    from scipy.stats import wilcoxon
+    cdf = signed_rank_cdf(12)
+    pmf = np.diff(np.r_[0.0, cdf])
+    assert cdf[-1] == pytest.approx(1.0) and np.allclose(pmf, pmf[::-1])
+    d = np.random.default_rng(8).normal(150.0, 300.0, 30)
+    hl, lo, hi = hodges_lehmann(d, 0.95)
+    assert lo < hl < hi
+    tiny = 1e-6
+    p = lambda s: wilcoxon(d - s, method="exact").pvalue  # noqa: E731
+    assert p(lo - tiny) <= 0.05 < p(lo + tiny)
+    assert p(hi + tiny) <= 0.05 < p(hi - tiny)
+    i, j = np.triu_indices(30)
+    assert hl == pytest.approx(np.median((d[i] + d[j]) / 2))
+    w = wilcoxon_hl(d)
+    assert w["pvalue"] == pytest.approx(wilcoxon(d).pvalue) and w["hl_shift"] == hl
+
+
+def test_compare_pair_counts_discordant_landings_each_way():
+    base = pd.DataFrame({"index": range(6), "included": [True] * 5 + [False],
+                         "injury_prone": [True, True, False, False, False, False],
+                         "peak_acl_max": [2500.0, 2100.0, 1900.0, 500.0, 100.0, np.nan]})
+    var = base.copy()
+    var["injury_prone"] = [True, False, True, False, False, False]
+    var["peak_acl_max"] = [2600.0, 1800.0, 2300.0, 600.0, 100.0, np.nan]
+    out = compare_pair(base, var)
+    assert out["n_paired"] == 5 and out["table"] == {"both": 1, "base_only": 1, "variant_only": 1, "neither": 2}
+    assert out["became_injury_prone"] == [2] and out["became_non_injury_prone"] == [1]
+    assert out["mcnemar_exact_pvalue"] == 1.0 and out["fraction_difference"] == 0.0
+    assert out["peak_difference"]["n"] == 5 and out["peak_difference"]["n_zero"] == 1
+    assert paired_table([True, False], [True, True]) == (1, 0, 1, 0)

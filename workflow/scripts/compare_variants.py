@@ -1,0 +1,13 @@
+"""Rule compare_variants: each sweep variant against base, landing by landing; paired.json and its figure.
+
+Thin: unpacks the snakemake object and calls skiacl.jobs.risk."""
+# ruff: noqa: F821  (snakemake is injected by Snakemake)
+from skiacl.pipeline import job_environment
+
+with job_environment(snakemake.log[0], snakemake.threads) as log:
+    from skiacl.jobs.risk import run_compare_variants
+
+    p = snakemake.params
+    run_compare_variants(list(snakemake.input.classifications), p.variants, p.thresholds, snakemake.input.recording,
+                         snakemake.output.json, snakemake.output.pdf, snakemake.output.caption,
+                         noise_floor=p.noise_floor, confidence=p.confidence, dpi=p.dpi, log=log)

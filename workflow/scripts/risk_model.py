@@ -1,0 +1,12 @@
+"""Rule risk_model: the risk model over the perturbation of one variant, risk.json and its figure.
+
+Thin: unpacks the snakemake object and calls skiacl.jobs.risk."""
+# ruff: noqa: F821  (snakemake is injected by Snakemake)
+from skiacl.pipeline import job_environment
+
+with job_environment(snakemake.log[0], snakemake.threads) as log:
+    from skiacl.jobs.risk import run_risk_model
+
+    run_risk_model(snakemake.input.classification, snakemake.input.recording, snakemake.output.json,
+                   snakemake.output.pdf, snakemake.output.caption, confidence=snakemake.params.confidence,
+                   seed=snakemake.params.seed, dpi=snakemake.params.dpi, log=log)
