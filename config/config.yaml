@@ -61,7 +61,7 @@ resources:
 # sweep:
 #   stiff_boot:
 #     description: rear boot stiffness +50 %
-#     model_overrides: {"boot.stiffness_rearward": 12000}
+#     model_overrides: {"boot.stiffness_rearward": 7500}   # config/model.yaml: 5000 N m/rad
 #   small_perturbations:
 #     description: half the perturbation SDs
 #     study: {sd_deg: {trunk: 4.6, hip: 4.7, knee: 4.35, ankle: 2.6}}
