@@ -112,10 +112,14 @@ def solve(study: Path, size: int, part: tuple[int, int], records: Path) -> None:
     files = study_files(study)
     cfg = study_config(files)
     mine, own = sample(cfg, size)
-    done = {(r["index"], r["config_hash"]) for r in read_jsonl(records) if "starts" in r}
-    todo = [i for i in mine if i not in own and (i, cfg["_config_hash"]) not in done]
     k, m = part
-    todo = todo[k::m]
+    # the part's share is fixed by the sample alone, so that parts started at different times
+    # (with different records already written) never share a landing
+    share = [i for i in mine if i not in own][k::m]
+
+    def done() -> set:
+        return {(r["index"], r["config_hash"]) for r in read_jsonl(records) if "starts" in r}
+    todo = [i for i in share if (i, cfg["_config_hash"]) not in done()]
     print(f"certify_band: sample of {len(mine)} landings, {len(own)} audited by the study itself; "
           f"part {k} of {m}: {len(todo)} to solve", flush=True)
     if not todo:
@@ -128,6 +132,8 @@ def solve(study: Path, size: int, part: tuple[int, int], records: Path) -> None:
     stamp = {"config_hash": cfg["_config_hash"], "reference_sha256": sha256_file(files["reference"]),
              "skiacl_version": package_versions().get("skiacl"), "git_commit": git_commit()}
     for j, i in enumerate(todo):
+        if (i, cfg["_config_hash"]) in done():  # another process solved it meanwhile
+            continue
         eps = perturbations_for(files["perturbations"], i, i + 1, st["seed"], st["sd_deg"])[0]
         t0, entries = time.perf_counter(), []
         for s in auditor.starts:

@@ -345,10 +345,8 @@ def test_certification_runs_on_the_stored_shards_and_solves_nothing_else(study, 
     cfg["study"]["certify"] = {"enabled": True, "band": [0.0, 1000.0], "starts": ["reference"]}
     (tree / "config/certify.yaml").write_text(yaml.safe_dump(cfg))
     args = ("results/base/landings.h5", "--configfile", "config/certify.yaml")
-    dry = snakemake(tree, "-n", "--cores", "2", *args)
-    assert dry.returncode == 0, dry.stderr[-3000:]
-    assert job_counts(dry.stdout + dry.stderr) == {"certify": 2, "merge": 1}, dry.stdout[-3000:]
-    run(tree, *args, label="certification of the tiny study: 2 certify jobs + merge")
+    r = run(tree, *args, label="certification of the tiny study: 2 certify jobs + merge")
+    assert job_counts(r.stdout + r.stderr) == {"certify": 2, "merge": 1}, r.stdout[-3000:]
     shards = pd.concat([read_landings(study / f"results/base/shards/shard_{k}.h5") for k in (0, 1)],
                        ignore_index=True)
     df = read_landings(tree / "results/base/landings.h5")
