@@ -124,3 +124,24 @@ def test_default_certification_band_holds_the_measured_band():
     lo, hi = load_study_config(None)["study"]["certify"]["band"]
     mlo, mhi = json.loads((REPO_ROOT / "bench" / "results" / "certify_band.json").read_text())["band"]
     assert mlo - 0.01 <= lo <= mlo and mhi <= hi <= mhi + 0.01
+
+
+def test_certified_default_study_figures_are_consistent():
+    """bench/results/certify_default_study.json: each fraction is its count over the included
+    landings with its Clopper-Pearson interval, the numerical bounds bracket the fraction, and
+    the counts of certification agree with its index lists."""
+    from skiacl.study.classify import clopper_pearson
+    d = json.loads((REPO_ROOT / "bench/results/certify_default_study.json").read_text())
+    s = d["summary"]
+    conf = s["confidence"]
+    assert (s["fraction"], s["ci_low"], s["ci_high"]) == pytest.approx(
+        clopper_pearson(s["n_injury_prone"], s["n_included"], conf))
+    assert (s["certify_before_fraction"], s["certify_before_ci_low"], s["certify_before_ci_high"]) == pytest.approx(
+        clopper_pearson(s["certify_before_n_injury_prone"], s["certify_before_n_included"], conf))
+    for pre in ("", "certify_before_"):
+        assert s[f"{pre}fraction_numerical_low"] <= s[f"{pre}fraction"] <= s[f"{pre}fraction_numerical_high"]
+    assert s["n_certify_other_solution"] == len(s["certify_other_solution_indices"])
+    assert set(s["certify_class_changed_indices"]) <= set(s["certify_other_solution_indices"])
+    assert abs(s["n_injury_prone"] - s["certify_before_n_injury_prone"]) <= s["n_certify_class_changed"]
+    assert sum(r["n"] for r in d["per_shard"]) == s["n_certified"]
+    assert all(c["same"] for c in d["audit_check"])  # the certify job solves the starts as the audit did
