@@ -484,7 +484,7 @@ properties:
             items: {type: number, minimum: 0}
             minItems: 2
             maxItems: 2
-            default: [0.59, 1.62]
+            default: [0.56, 2.15]
           uncertain:
             description: "also certify the landings whose class could flip within their mesh error"
             type: boolean
