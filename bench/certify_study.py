@@ -18,8 +18,12 @@ without solving its shards again. What it reports (``--out``, JSON):
   when the code is the same).
 
     python bench/certify_study.py --study /path/to/results/base [--work DIR] [--out JSON]
+    python bench/certify_study.py --study ... --shards 0/2     # and --shards 1/2 in a second process
 
-Resumable: a certified shard already in ``--work`` is kept (delete it to recompute). One thread.
+Resumable: a certified shard already in ``--work`` is kept (delete it to recompute). One thread
+per process; ``--shards K/M`` certifies every M-th shard from the K-th, and the process that
+finds every shard certified merges, classifies and writes the report (the others stop after
+their shards, saying how many are missing).
 """
 from __future__ import annotations
 
@@ -70,6 +74,11 @@ def audit_check(df) -> list:
     return out
 
 
+def _timing_file(out: Path) -> Path:
+    """The CPU and wall seconds of one shard's certification, written beside it."""
+    return out.with_name(out.name + ".timing.json")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--study", type=Path, required=True, help="a finished study's results/<variant> directory")
@@ -78,7 +87,11 @@ def main(argv=None) -> int:
     ap.add_argument("--work", type=Path, default=None, help="where the certified shards go "
                     "(default: bench/work/certify_<study dir name>)")
     ap.add_argument("--out", type=Path, default=REPO / "bench" / "results" / "certify_study.json")
+    ap.add_argument("--shards", default="0/1", help="K/M: certify every M-th shard from the K-th")
     args = ap.parse_args(argv)
+    k_part, m_part = (int(v) for v in args.shards.split("/"))
+    if not 0 <= k_part < m_part:
+        raise SystemExit(f"--shards {args.shards}: expected K/M with 0 <= K < M")
 
     from skiacl import __version__, pipeline
     from skiacl.study.store import read_landings, read_provenance
@@ -91,24 +104,35 @@ def main(argv=None) -> int:
     shards = sorted((study / "shards").glob("shard_*.h5"), key=lambda p: int(p.stem.split("_")[1]))
     if not shards:
         raise SystemExit(f"{study}/shards: no shard files")
+    mine = set(shards[k_part::m_part])
+    for p in shards:  # this process's shards first; the others only if another process wrote them
+        if p not in mine:
+            continue
+        out = work / "certified" / p.name
+        if not out.is_file():
+            c0, t0 = time.process_time(), time.perf_counter()
+            pipeline.run_certify(p, out, study / "reference.h5", study / "perturbations.csv",
+                                 json.loads(read_provenance(p)["config"]), cert,
+                                 extra_provenance={"shard": int(p.stem.split("_")[1]), "rule": "bench/certify_study.py"},
+                                 log=_log)
+            save_json({"cpu_seconds": time.process_time() - c0, "wall_seconds": time.perf_counter() - t0},
+                      _timing_file(out))
+    missing = [p.name for p in shards if not (work / "certified" / p.name).is_file()]
+    if missing:
+        _log(f"{len(missing)} shard(s) not certified yet ({', '.join(missing[:5])}...): run the other --shards parts; "
+             "the last to finish writes the report")
+        return 0
     per_shard, certified = [], []
     for p in shards:
         k = int(p.stem.split("_")[1])
         out = work / "certified" / p.name
         prov = read_provenance(p)
-        scfg = json.loads(prov["config"])
-        if out.is_file():
-            _log(f"shard {k}: certified already ({out}), kept")
-            cp = read_provenance(out)
-            per_shard.append({"shard": k, "cpu_seconds": None, "wall_seconds": cp.get("certify_wall_seconds"),
-                              "n": cp.get("certify_n"), "reused": True, "shard_cpu_seconds": shard_cpu(study, k)})
-        else:
-            t0, c0 = time.perf_counter(), time.process_time()
-            pipeline.run_certify(p, out, study / "reference.h5", study / "perturbations.csv", scfg, cert,
-                                 extra_provenance={"shard": k, "rule": "bench/certify_study.py"}, log=_log)
-            per_shard.append({"shard": k, "cpu_seconds": time.process_time() - c0,
-                              "wall_seconds": time.perf_counter() - t0, "n": read_provenance(out)["certify_n"],
-                              "reused": False, "shard_cpu_seconds": shard_cpu(study, k)})
+        cp = read_provenance(out)
+        tf = _timing_file(out)
+        tm = json.loads(tf.read_text()) if tf.is_file() else {"cpu_seconds": None,
+                                                              "wall_seconds": cp.get("certify_wall_seconds")}
+        per_shard.append({"shard": k, "cpu_seconds": tm["cpu_seconds"], "wall_seconds": tm["wall_seconds"],
+                          "n": cp.get("certify_n"), "shard_cpu_seconds": shard_cpu(study, k)})
         certified.append(out)
         _log(f"shard {k} of {len(shards)}: {per_shard[-1]['n']} certified, "
              f"{per_shard[-1]['wall_seconds'] or 0:.0f} s")
@@ -139,7 +163,7 @@ def main(argv=None) -> int:
             "certify_start_solves_wall_seconds": cert_wall,
             "shards_cpu_seconds": sum(shard_cpus) if all(c is not None for c in shard_cpus) else None,
             "shards_landing_wall_seconds": branch_wall,
-            "note": "certify_* measured in this run; shards_cpu_seconds from the study's own Snakemake "
+            "note": "certify_* measured by this script (per shard, written beside each certified shard); shards_cpu_seconds from the study's own Snakemake "
                     "benchmark files (same machine type, another time); shards_landing_wall_seconds is the "
                     "sum of the shards' stored per-landing wall seconds",
         },
