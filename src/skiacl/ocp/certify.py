@@ -187,20 +187,25 @@ def certify(branch: Branch, solved: Mapping[str, object], threshold: float, same
                      int(sum(its)), float(sum(wall)))
 
 
+def _as_reported(res, c: Certified, index: int, eps_deg) -> object:
+    """``res`` (a LandingResult) under the landing's index and perturbation (deg), with the
+    landing's attempts and every solve's iterations and wall time; ``certification`` the Choice."""
+    rec = copy.copy(res.record)
+    rec.attempts = list(c.attempts)
+    own = int(res.iterations) - int(res.record.iterations)  # its refinement levels, counted by res
+    rec.iterations = c.iterations - own
+    rec.wall_seconds = c.wall_seconds
+    out = copy.copy(res)
+    out.index, out.eps_deg, out.record = int(index), np.asarray(eps_deg, float), rec
+    out.certification = c.choice
+    return out
+
+
 def certified_landing(c: Certified, branch: Branch, eps_deg) -> object:
     """The LandingResult the study stores for a certification won by a start (``c.winner``): the
     start's solution under the landing's index and perturbation (deg), with the landing's attempts
     and every solve's iterations and wall time; its ``certification`` is the Choice."""
-    win = c.winner
-    rec = copy.copy(win.record)
-    rec.attempts = list(c.attempts)
-    own = int(win.iterations) - int(win.record.iterations)  # the start's refinement levels
-    rec.iterations = c.iterations - own
-    rec.wall_seconds = c.wall_seconds
-    out = copy.copy(win)
-    out.index, out.eps_deg, out.record = branch.index, np.asarray(eps_deg, float), rec
-    out.certification = c.choice
-    return out
+    return _as_reported(c.winner, c, branch.index, eps_deg)
 
 
 def certified_result(branch, solved: Mapping[str, object], threshold: float, same_j2: float = SAME_J2):
@@ -209,12 +214,4 @@ def certified_result(branch, solved: Mapping[str, object], threshold: float, sam
     :class:`Choice`. (The study's certify job works on stored landings: :func:`certify`.)"""
     b = Branch.of(branch)
     c = certify(b, solved, threshold, same_j2)
-    if c.winner is not None:
-        return certified_landing(c, b, branch.eps_deg)
-    rec = copy.copy(branch.record)
-    rec.attempts = list(c.attempts)
-    rec.iterations = c.iterations - (int(branch.iterations) - int(branch.record.iterations))
-    rec.wall_seconds = c.wall_seconds
-    out = copy.copy(branch)
-    out.record, out.certification = rec, c.choice
-    return out
+    return _as_reported(branch if c.winner is None else c.winner, c, branch.index, branch.eps_deg)
