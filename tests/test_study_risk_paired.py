@@ -1,7 +1,12 @@
 """The risk model over ε (skiacl.study.risk) and the paired comparison of variants
 (skiacl.study.paired), against data simulated from known models and against statsmodels and
 scipy. Every random number comes from a fixed seed (numpy's PCG64 and its normal generator give
-the same stream on every CPU), and each check is a property with a wide margin at that seed."""
+the same stream on every CPU), so the data are bit-identical everywhere and only the fits'
+rounding differs between BLAS kernels (Newton's method converges to ~1e-8 in the coefficients).
+The margins at these seeds dwarf that: the nearest true coefficient lies 0.13 SE (0.007 in the
+coefficient) inside its 99 % interval, the weakest null LR p is 0.014 against the bound 1e-3,
+the boosted trees' AUC is 0.09 above its bound (0.702 against 0.496 + 0.12) and 0.075 below it
+on the linear data."""
 from __future__ import annotations
 
 import numpy as np
