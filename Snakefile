@@ -3,7 +3,7 @@
 #
 # This file only sets the config, validates it (in common.smk), includes the rule modules and
 # defines the default target. Rule modules live in workflow/rules/, thin scripts in
-# workflow/scripts/, the library (one function per rule) in src/skiacl/pipeline.py.
+# workflow/scripts/, the rule bodies in src/skiacl/jobs/ (one module per rule module).
 #
 # DAG per study variant v (results/<v>/): recording -> reference -> perturbations -> shard (x K)
 # -> merge -> classify -> statistics, fig_*, medoids -> animate_*; with a non-empty sweep also

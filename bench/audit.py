@@ -85,8 +85,8 @@ def run(config: str | None, reference: str, n: int, seed: int, first: int = 0,
     from solve import PAPER_SD, _draw, _load  # the same landings and loading as the solve benchmark
 
     from skiacl.ocp import PerturbedProblem
-    from skiacl.ocp.audit import Auditor
-    from skiacl.provenance import package_versions
+    from skiacl.ocp.multistart import Auditor
+    from skiacl.config.provenance import package_versions
     from skiacl.study.audit import audit_summary
 
     cfg, s, model, ref, ref_info = _load(config, reference)

@@ -4,7 +4,7 @@ peak / threshold inside which the class can change (``study.certify.band``).
 OP_per is the landing of lowest J2; the study reports the local optimum its own path reaches. This
 benchmark takes a finished study (its results directory: ``landings.h5`` or its shards,
 ``perturbations.csv``, ``reference.h5``) and solves a seeded sample of its landings again from
-the audit's starts, with the audit's own code (:class:`skiacl.ocp.audit.Auditor`, the problem
+the audit's starts, with the audit's own code (:class:`skiacl.ocp.multistart.Auditor`, the problem
 built as the study's shards build it). The sample is the audit's rule with ``--sample`` landings
 (:func:`skiacl.study.audit.audit_sample` with fraction 0): it contains the landings the study
 audited itself, whose starts are read back from their ``attempts`` instead of solved again.
@@ -86,7 +86,7 @@ def sample(cfg: dict, size: int) -> tuple[list[int], list[int]]:
 def threshold() -> float:
     """The injury-prone threshold (N) of the default config (a shard's config does not carry it:
     changing it re-solves nothing)."""
-    from skiacl.studyconfig import load_study_config
+    from skiacl.config import load_study_config
     return float(load_study_config()["study"]["threshold"])
 
 
@@ -105,9 +105,9 @@ def _entry(start: str, res, cpu: float) -> dict:
 
 def solve(study: Path, size: int, part: tuple[int, int], records: Path) -> None:
     """Solve the audit's starts for this part's share of the sample not yet in ``records``."""
-    from skiacl.ocp.audit import Auditor
-    from skiacl.pipeline import perturbations_for, perturbed_problem
-    from skiacl.provenance import git_commit, package_versions
+    from skiacl.ocp.multistart import Auditor
+    from skiacl.jobs.montecarlo import perturbations_for, perturbed_problem
+    from skiacl.config.provenance import git_commit, package_versions
 
     files = study_files(study)
     cfg = study_config(files)
@@ -222,7 +222,7 @@ def band_of(a: float, b: float, T: float) -> tuple[float, float]:
 
 
 def report(study: Path, size: int, records: Path) -> dict:
-    from skiacl.provenance import package_versions
+    from skiacl.config.provenance import package_versions
     recs, cfg = landing_records(study, size, records)
     T = threshold()
     cmp_ = [r for r in recs if r["compared"]]

@@ -1,9 +1,9 @@
 """Certification of a finished study's stored shards, and what it costs.
 
-Runs the study's certify job (:func:`skiacl.pipeline.run_certify`, the code of ``rule certify``)
+Runs the study's certify job (:func:`skiacl.jobs.montecarlo.run_certify`, the code of ``rule certify``)
 over every shard of a finished study, with the certification settings of the current default
 config (or ``--config``), merges the certified shards and classifies them
-(:func:`skiacl.pipeline.run_classify`). Each shard is certified with the solve config it was
+(:func:`skiacl.jobs.analysis.run_classify`). Each shard is certified with the solve config it was
 solved with (its ``config`` provenance), so a study solved by an earlier version is certified
 without solving its shards again. What it reports (``--out``, JSON):
 
@@ -93,9 +93,11 @@ def main(argv=None) -> int:
     if not 0 <= k_part < m_part:
         raise SystemExit(f"--shards {args.shards}: expected K/M with 0 <= K < M")
 
-    from skiacl import __version__, pipeline
+    from skiacl import __version__
+    from skiacl.jobs.analysis import run_classify
+    from skiacl.jobs.montecarlo import run_certify, run_merge
     from skiacl.study.store import read_landings, read_provenance
-    from skiacl.studyconfig import load_study_config
+    from skiacl.config import load_study_config
 
     study = args.study.resolve()
     cfg = load_study_config(args.config)
@@ -111,10 +113,10 @@ def main(argv=None) -> int:
         out = work / "certified" / p.name
         if not out.is_file():
             c0, t0 = time.process_time(), time.perf_counter()
-            pipeline.run_certify(p, out, study / "reference.h5", study / "perturbations.csv",
-                                 json.loads(read_provenance(p)["config"]), cert,
-                                 extra_provenance={"shard": int(p.stem.split("_")[1]), "rule": "bench/certify_study.py"},
-                                 log=_log)
+            run_certify(p, out, study / "reference.h5", study / "perturbations.csv",
+                        json.loads(read_provenance(p)["config"]), cert,
+                        extra_provenance={"shard": int(p.stem.split("_")[1]), "rule": "bench/certify_study.py"},
+                        log=_log)
             save_json({"cpu_seconds": time.process_time() - c0, "wall_seconds": time.perf_counter() - t0},
                       _timing_file(out))
     missing = [p.name for p in shards if not (work / "certified" / p.name).is_file()]
@@ -138,10 +140,9 @@ def main(argv=None) -> int:
              f"{per_shard[-1]['wall_seconds'] or 0:.0f} s")
     n = max(int(read_provenance(p)["index_stop"]) for p in shards)
     merged = work / "landings.h5"
-    pipeline.run_merge(certified, merged, expected_config_hash=read_provenance(shards[0])["config_hash"], n=n,
-                       log=_log)
-    s = pipeline.run_classify(merged, study / "reference.json", work / "classification.csv", work / "summary.json",
-                              threshold=cert["threshold"], confidence=float(cfg["study"]["confidence"]), log=_log)
+    run_merge(certified, merged, expected_config_hash=read_provenance(shards[0])["config_hash"], n=n, log=_log)
+    s = run_classify(merged, study / "reference.json", work / "classification.csv", work / "summary.json",
+                     acl_threshold_n=cert["threshold"], confidence=float(cfg["study"]["confidence"]), log=_log)
     df = read_landings(merged)
     branch_wall = float(sum(read_landings(p)["wall_seconds"].sum() for p in shards))
     cert_wall = float(df["wall_seconds"].sum()) - branch_wall
@@ -151,7 +152,7 @@ def main(argv=None) -> int:
          "n_injury_prone", "n_injury_prone_numerical_low", "n_injury_prone_numerical_high",
          "n_numerically_uncertain", "n_total", "confidence", "threshold", "ci_method"]
     result = {
-        "what": "certification (skiacl.pipeline.run_certify) of a finished study's stored shards",
+        "what": "certification (skiacl.jobs.montecarlo.run_certify) of a finished study's stored shards",
         "study": str(study), "study_version": prov.get("version_skiacl") or json.loads(prov["config"]).get(
             "skiacl_version"),
         "skiacl_version": __version__, "certify": cert, "n_shards": len(shards),

@@ -83,7 +83,7 @@ def main() -> dict:
     args = ap.parse_args()
     from skiacl.ocp import PerturbedProblem
     from skiacl.ocp.collocation import max_dynamics_violation
-    from skiacl.provenance import package_versions
+    from skiacl.config.provenance import package_versions
 
     _, s, model, ref, _ = _load(args.config, args.reference)
     s.warm_start_from = "reference"  # both solvers start from the same primal guess, no duals

@@ -84,7 +84,7 @@ def run(config, reference, n: int, seed: int, first: int = 0) -> dict:
     from solve import PAPER_SD, _draw, _load
 
     from skiacl.ocp import PerturbedProblem
-    from skiacl.provenance import package_versions
+    from skiacl.config.provenance import package_versions
     cfg, s, model, ref, ref_info = _load(config, reference)
     prob = PerturbedProblem(model, ref, s, base=ref.base)
     step = midpoint_step(model)

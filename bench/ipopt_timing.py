@@ -66,7 +66,7 @@ def main() -> dict:
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "ipopt_timing.json"))
     args = ap.parse_args()
     from skiacl.ocp import PerturbedProblem
-    from skiacl.provenance import package_versions
+    from skiacl.config.provenance import package_versions
 
     _, s, model, ref, _ = _load(args.config, args.reference)
     eps = _draw(args.seed, args.index + 1)[args.index]

@@ -2,7 +2,7 @@
 landings at successively halved collocation steps, all from the same reference state at t1.
 
 For each step h (default 20, 10, 5 ms) the reference is resampled onto OP_per's horizon
-[t1, T] (``skiacl.ocp.problems.resample_reference``), OP_per(0) is solved on that mesh as the
+[t1, T] (``skiacl.ocp.tracking.resample_reference``), OP_per(0) is solved on that mesh as the
 warm start, and every landing is solved with the default (tuned) settings. The table gives the
 peak ACL force per knee and mesh, its relative difference from the finest mesh, and whether the
 injury-prone classification (peak > threshold in either knee) agrees with the finest mesh's.
@@ -42,8 +42,8 @@ def main() -> dict:
     from skiacl.model import SkierModel
     from skiacl.ocp import PerturbedProblem, solve_base
     from skiacl.ocp.io import load_reference
-    from skiacl.ocp.problems import resample_reference
-    from skiacl.provenance import package_versions
+    from skiacl.ocp.tracking import resample_reference
+    from skiacl.config.provenance import package_versions
     from skiacl.study.perturbations import draw_perturbations
 
     ref0 = load_reference(args.reference)

@@ -13,7 +13,7 @@ The same seeded perturbed landings (seed 1, the paper's SDs) are solved on unifo
   10 ms; its own OP_ref) with the impact-adaptive refinement of the config's ``ocp.refinement``
   (enabled here), recorded under the study mesh's step with every level;
 - ``common``: one OP_ref (the finest mesh's) resampled onto each mesh's OP_per horizon
-  (``skiacl.ocp.problems.resample_reference``, with the step nearest the nominal one that
+  (``skiacl.ocp.tracking.resample_reference``, with the step nearest the nominal one that
   divides the horizon; records carry it as ``step_actual_s``), OP_per(0) solved on each mesh, so
   the change of the perturbed problem is separated from that of the reference.
 
@@ -120,7 +120,7 @@ class References:
         there; kept in ``common_<step>ms_<hash>.h5`` with the finest reference's settings hash, so
         a changed setting re-solves it as it re-solves that reference."""
         from skiacl.ocp import solve_base
-        from skiacl.ocp.problems import resample_reference
+        from skiacl.ocp.tracking import resample_reference
         key = ("common", step)
         if key not in self.cache:
             finest = self.own(min(self.steps))
@@ -323,9 +323,9 @@ def main(argv: list[str] | None = None) -> int:
     from skiacl.data import load_recording
     from skiacl.model import SkierModel
     from skiacl.ocp import PerturbedProblem, TrackingData
-    from skiacl.provenance import package_versions
+    from skiacl.config.provenance import package_versions
     from skiacl.study.perturbations import draw_perturbations
-    from skiacl.studyconfig import load_workflow_config
+    from skiacl.config import load_workflow_config
     cfg = load_workflow_config([a.config] if Path(a.config).resolve() != (REPO / "config/config.yaml").resolve() else [],
                                base=REPO / "config" / "config.yaml")
     threshold = float(cfg["study"]["threshold"])

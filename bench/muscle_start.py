@@ -42,9 +42,9 @@ def main(argv=None) -> int:
     from skiacl.model import SkierModel
     from skiacl.ocp import OcpSettings, PerturbedProblem, TrackingData, solve_base, solve_study_reference
     from skiacl.ocp.io import load_reference
-    from skiacl.provenance import package_versions
+    from skiacl.config.provenance import package_versions
     from skiacl.study.perturbations import draw_perturbations
-    from skiacl.studyconfig import load_workflow_config
+    from skiacl.config import load_workflow_config
     cfg = load_workflow_config([], base=REPO / "config" / "config.yaml")
     threshold = float(cfg["study"]["threshold"])
     model = SkierModel.from_config(REPO / cfg["model_parameters"], cfg["model_overrides"])

@@ -120,7 +120,7 @@ def probe() -> dict:
     from skiacl.data import load_recording
     from skiacl.model import SkierModel
     from skiacl.ocp import OcpSettings, PerturbedProblem, TrackingData, solve_study_reference
-    from skiacl.ocp.problems import _replace
+    from skiacl.ocp.records import replace_settings
     quiet = lambda _m: None  # noqa: E731
     model = SkierModel.from_config(None)
     data = TrackingData.from_recording(load_recording(REPO / "data" / "recordings" / "synthetic_landing.csv"))
@@ -131,7 +131,7 @@ def probe() -> dict:
     for label, scale, warm in (("0.5deg_default_tol", 1.0, {}), ("0.05deg_tol1e-10", 0.1, TIGHT),
                                ("0.005deg_tol1e-10", 0.01, TIGHT), ("0.05deg_tol1e-10_mu1e-9", 0.1, LOCAL),
                                ("0.5deg_tol1e-10_mu1e-9", 1.0, LOCAL)):
-        s = _replace(ref.settings, ipopt_warm=dict(ref.settings.ipopt_warm, **warm))
+        s = replace_settings(ref.settings, ipopt_warm=dict(ref.settings.ipopt_warm, **warm))
         direct = PerturbedProblem(model, ref, s, log=quiet)
         cont = PerturbedProblem(model, ref, _continuation(s), log=quiet)
         for k, e in enumerate(base_eps * scale):

@@ -33,9 +33,9 @@ def main(argv=None) -> int:
     from skiacl.data import load_recording
     from skiacl.model import SkierModel
     from skiacl.ocp import OcpSettings, TrackingData, solve_study_reference
-    from skiacl.provenance import provenance
+    from skiacl.config.provenance import provenance
     from skiacl.study.coherence import coherence, coherence_lines
-    from skiacl.studyconfig import load_workflow_config
+    from skiacl.config import load_workflow_config
     cfg = load_workflow_config([args.config] if args.config else [])
     model = SkierModel.from_config(cfg["model_parameters"], cfg["model_overrides"])
     rec = load_recording(cfg["recording"]["path"])

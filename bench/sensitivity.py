@@ -32,8 +32,9 @@ def main(argv=None) -> int:
     ap.add_argument("--reference", default=None, help="a solved reference (HDF5) with its OP_per(0)")
     ap.add_argument("--out", default=str(OUT / "sensitivity.json"))
     args = ap.parse_args(argv)
-    from skiacl.provenance import provenance
-    from skiacl.study.sensitivity import fig_tornado, run_sensitivity
+    from skiacl.config.provenance import provenance
+    from skiacl.figures.sensitivity import fig_tornado
+    from skiacl.study.sensitivity import run_sensitivity
     from solve import _load
     cfg, s, model, ref, info = _load(args.config, args.reference)
     t0 = time.perf_counter()

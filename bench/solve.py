@@ -48,7 +48,7 @@ def _load(config: str | None, reference: str | None):
     from skiacl.model import SkierModel
     from skiacl.ocp import OcpSettings, TrackingData, solve_study_reference
     from skiacl.ocp.io import load_reference
-    from skiacl.studyconfig import load_study_config
+    from skiacl.config import load_study_config
 
     cfg = load_study_config(config)
     s = OcpSettings.from_dict(cfg["ocp"])
@@ -279,7 +279,7 @@ def main() -> dict:
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "solve.json"))
     args = ap.parse_args()
     check_arguments(args, ap)
-    from skiacl.provenance import package_versions
+    from skiacl.config.provenance import package_versions
     cfg, s, model, ref, ref_info = _load(args.config, args.reference)
     eps = _draw(args.seed, args.n)
     out = {"benchmark": "solve", "versions": package_versions(), "cpu_count": os.cpu_count(),

@@ -4,7 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from skiacl.ocp.problems import Analysis, LandingResult, SolveRecord
+from skiacl.ocp.analysis import Analysis
+from skiacl.ocp.records import LandingResult, SolveRecord
 from skiacl.ocp.settings import POSTURE
 
 NX, NU = 82, 16

@@ -120,7 +120,7 @@ def test_certify_band_result_follows_from_its_records():
 def test_default_certification_band_holds_the_measured_band():
     """study.certify.band's default is the measured band rounded outwards (at most 0.01 wider
     at each edge): a new measurement must come with a new default."""
-    from skiacl.studyconfig import load_study_config
+    from skiacl.config import load_study_config
     lo, hi = load_study_config(None)["study"]["certify"]["band"]
     mlo, mhi = json.loads((REPO_ROOT / "bench" / "results" / "certify_band.json").read_text())["band"]
     assert mlo - 0.01 <= lo <= mlo and mhi <= hi <= mhi + 0.01

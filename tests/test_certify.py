@@ -10,7 +10,8 @@ import json
 import numpy as np
 import pytest
 
-from skiacl import pipeline
+from skiacl import variants
+from skiacl.jobs import montecarlo
 from skiacl.ocp.certify import SAME_J2, Choice, certified_result, choose, in_band, needs_certification
 from skiacl.study.certify import before_table, certify_summary, parse_certify
 from skiacl.study.classify import classify, clopper_pearson, numerical_bounds, summary
@@ -102,6 +103,26 @@ def _certified_study(tmp_path):
     return read_landings(p)
 
 
+def test_one_parser_reads_the_audit_and_the_certify_entries():
+    """parse_certify and parse_audit share skiacl.study.attempts: each reads only its own entries
+    (the certification's carry the peak errors), in order, and skips every other attempt."""
+    from skiacl.study.audit import parse_audit
+    s = ("warm_start:Solve_Succeeded;audit_reference:converged:J2=1.5:acl=2000/1500.5:it=12;"
+         "certify_branch:acceptable:J2=1.25:acl=2100/900:err=3/4:it=-1;certified:reference;certify_tie:a,b;"
+         "audit_warm_start:failed:J2=7:acl=1/2:it=-1;certify_reference:converged:J2=1:acl=5/6:err=0.5/0.25:it=9;"
+         "audit_bad:converged:J2=1:acl=1/2:err=1/1:it=3;certify_bad:converged:J2=1:acl=1/2:it=3")
+    assert parse_audit(s) == [
+        {"start": "reference", "status": "converged", "j2": 1.5, "peak_acl_r": 2000.0, "peak_acl_l": 1500.5,
+         "iterations": 12},
+        {"start": "warm_start", "status": "failed", "j2": 7.0, "peak_acl_r": 1.0, "peak_acl_l": 2.0, "iterations": -1}]
+    sols, chosen = parse_certify(s)
+    assert chosen == "reference" and list(sols) == ["branch", "reference"]
+    assert sols["branch"] == {"status": "acceptable", "j2": 1.25, "peak_acl_r": 2100.0, "peak_acl_l": 900.0,
+                              "peak_error_r": 3.0, "peak_error_l": 4.0, "iterations": -1}
+    assert list(sols["reference"]) == list(sols["branch"]) and sols["reference"]["peak_error_l"] == 0.25
+    assert parse_certify("warm_start:Solve_Succeeded") == ({}, None) and parse_audit("") == []
+
+
 def test_store_summary_and_bounds_of_a_certified_study(tmp_path):
     df = _certified_study(tmp_path)
     assert df["certified"].tolist() == [True, False, True, False]
@@ -175,14 +196,12 @@ def _shard(tmp_path, name, a, b, cfg):
 
 @pytest.fixture
 def fake_solves(monkeypatch, tmp_path):
-    import skiacl.ocp.audit as audit_mod
-
     def problem(cfg, ref, **k):
         _Problem.built += 1
         return _Problem()
-    monkeypatch.setattr(pipeline, "perturbed_problem", problem)
-    monkeypatch.setattr(pipeline, "perturbations_for", lambda csv, a, b, *r: np.zeros((b - a, 7)))
-    monkeypatch.setattr(audit_mod, "Auditor", _Auditor)
+    monkeypatch.setattr(montecarlo, "perturbed_problem", problem)
+    monkeypatch.setattr(montecarlo, "perturbations_for", lambda csv, a, b, *r: np.zeros((b - a, 7)))
+    monkeypatch.setattr(montecarlo, "Auditor", _Auditor)
     _Auditor.calls, _Problem.built = [], 0
     ref = tmp_path / "reference.h5"
     ref.write_bytes(b"stand-in reference")
@@ -193,7 +212,7 @@ def test_run_certify_solves_only_the_landings_in_the_band(fake_solves, tmp_path)
     cfg = _cfg()
     shard = _shard(tmp_path, "shard.h5", 0, 5, cfg)
     lines = []
-    choices = pipeline.run_certify(shard, tmp_path / "cert.h5", fake_solves, "p.csv", cfg, CERT, log=lines.append)
+    choices = montecarlo.run_certify(shard, tmp_path / "cert.h5", fake_solves, "p.csv", cfg, CERT, log=lines.append)
     assert [i for i, _ in _Auditor.calls] == [0, 2, 4]  # in the band; 1 and 3 are not solved again
     assert all(st == ("reference", "adaptive") for _, st in _Auditor.calls)
     assert {i: c.chosen for i, c in choices.items()} == {0: "reference", 2: "reference", 4: "reference"}
@@ -217,7 +236,7 @@ def test_run_certify_keeps_the_branch_when_no_start_is_lower(fake_solves, tmp_pa
     cfg = _cfg()
     shard = _shard(tmp_path, "shard.h5", 0, 5, cfg)
     band = {**CERT, "band": [0.2, 1.25]}  # landing 1 (500 N) too: odd, its starts are higher
-    pipeline.run_certify(shard, tmp_path / "cert.h5", fake_solves, "p.csv", cfg, band, log=lambda m: None)
+    montecarlo.run_certify(shard, tmp_path / "cert.h5", fake_solves, "p.csv", cfg, band, log=lambda m: None)
     df = read_landings(tmp_path / "cert.h5")
     assert df.loc[1, "certified"] and df.loc[1, "peak_acl_r"] == 500.0 and df.loc[1, "objective"] == 0.11
     assert parse_certify(df.loc[1, "attempts"])[1] == "branch"
@@ -227,7 +246,7 @@ def test_run_certify_keeps_the_branch_when_no_start_is_lower(fake_solves, tmp_pa
 def test_run_certify_without_work_builds_nothing_and_copies_the_shard(fake_solves, tmp_path):
     cfg = _cfg()
     shard = _shard(tmp_path, "shard.h5", 0, 5, cfg)
-    pipeline.run_certify(shard, tmp_path / "cert.h5", fake_solves, "p.csv", cfg, {**CERT, "band": [0.99, 1.0]},
+    montecarlo.run_certify(shard, tmp_path / "cert.h5", fake_solves, "p.csv", cfg, {**CERT, "band": [0.99, 1.0]},
                          log=lambda m: None)
     assert _Problem.built == 0 and _Auditor.calls == []
     assert content_hash(tmp_path / "cert.h5") == content_hash(shard)
@@ -236,27 +255,27 @@ def test_run_certify_without_work_builds_nothing_and_copies_the_shard(fake_solve
 def test_run_certify_refuses_a_shard_of_other_solves(fake_solves, tmp_path):
     shard = _shard(tmp_path, "shard.h5", 0, 5, _cfg())
     with pytest.raises(ValueError, match="shard.h5: config_hash .* is not that of this study's solves"):
-        pipeline.run_certify(shard, tmp_path / "cert.h5", fake_solves, "p.csv", _cfg(n=6), CERT, log=lambda m: None)
+        montecarlo.run_certify(shard, tmp_path / "cert.h5", fake_solves, "p.csv", _cfg(n=6), CERT, log=lambda m: None)
 
 
 def test_run_certify_refuses_a_shard_certified_already(fake_solves, tmp_path):
     cfg = _cfg()
     shard = _shard(tmp_path, "shard.h5", 0, 5, cfg)
-    pipeline.run_certify(shard, tmp_path / "cert.h5", fake_solves, "p.csv", cfg, CERT, log=lambda m: None)
+    montecarlo.run_certify(shard, tmp_path / "cert.h5", fake_solves, "p.csv", cfg, CERT, log=lambda m: None)
     with pytest.raises(ValueError, match=r"cert\.h5: landings \[0, 2, 4\] are certified already"):
-        pipeline.run_certify(tmp_path / "cert.h5", tmp_path / "twice.h5", fake_solves, "p.csv", cfg, CERT,
+        montecarlo.run_certify(tmp_path / "cert.h5", tmp_path / "twice.h5", fake_solves, "p.csv", cfg, CERT,
                              log=lambda m: None)
 
 
 def test_certified_results_do_not_depend_on_the_shard_size(fake_solves, tmp_path):
     cfg = _cfg()
     one = _shard(tmp_path, "one.h5", 0, 5, cfg)
-    pipeline.run_certify(one, tmp_path / "one_c.h5", fake_solves, "p.csv", cfg, CERT, log=lambda m: None)
+    montecarlo.run_certify(one, tmp_path / "one_c.h5", fake_solves, "p.csv", cfg, CERT, log=lambda m: None)
     parts = []
     for a, b in ((0, 2), (2, 3), (3, 5)):
         s = _shard(tmp_path, f"s{a}.h5", a, b, cfg)
         parts.append(tmp_path / f"s{a}_c.h5")
-        pipeline.run_certify(s, parts[-1], fake_solves, "p.csv", cfg, CERT, log=lambda m: None)
+        montecarlo.run_certify(s, parts[-1], fake_solves, "p.csv", cfg, CERT, log=lambda m: None)
     merge_shards(parts, tmp_path / "merged.h5", expected_config_hash=None, expected_range=(0, 5))
     assert content_hash(tmp_path / "merged.h5") == content_hash(tmp_path / "one_c.h5")
 
@@ -284,23 +303,23 @@ def test_rewrite_shard_replaces_and_updates_rows_and_nothing_else(tmp_path):
 
 
 def test_certify_config_carries_the_threshold_and_the_shard_config_does_not():
-    from skiacl.studyconfig import load_study_config
+    from skiacl.config import load_study_config
     cfg = load_study_config(None)
-    on = pipeline.certify_config(cfg, "m", "v")
+    on = variants.certify_config(cfg, "m", "v")
     assert on["certify"]["threshold"] == cfg["study"]["threshold"]
     low = copy.deepcopy(cfg)
     low["study"]["threshold"] = 1000.0
-    assert pipeline.shard_config(cfg, "m", "v") == pipeline.shard_config(low, "m", "v")  # re-solves nothing
-    assert pipeline.certify_config(low, "m", "v") != on  # certified again for its threshold
+    assert variants.shard_config(cfg, "m", "v") == variants.shard_config(low, "m", "v")  # re-solves nothing
+    assert variants.certify_config(low, "m", "v") != on  # certified again for its threshold
     off = copy.deepcopy(cfg)
     off["study"]["certify"]["enabled"] = False
-    assert pipeline.certify_config(off, "m", "v") is None
-    assert "certify" not in pipeline.shard_config(cfg, "m", "v")["study"]
+    assert variants.certify_config(off, "m", "v") is None
+    assert "certify" not in variants.shard_config(cfg, "m", "v")["study"]
 
 
 def test_config_refuses_a_band_without_the_threshold(tmp_path):
     from skiacl.config import ConfigError
-    from skiacl.studyconfig import load_study_config
+    from skiacl.config import load_study_config
     with pytest.raises(ConfigError, match=r"study\.certify\.band = \[1\.1, 2\.0\]: expected \[lo, hi\] with lo <= 1 <= hi"):
         load_study_config(None, overrides={"study": {"certify": {"band": [1.1, 2.0]}}})
     with pytest.raises(ConfigError, match=r"study\.certify\.starts"):

@@ -13,9 +13,9 @@ import pytest
 import numpy as np
 
 from skiacl.config import REPO_ROOT, ConfigError, load_yaml
-from skiacl.ocp.ipoptcheck import available_linear_solvers, option_problem
-from skiacl.studyconfig import (STUDY_SCHEMA_FILE, cross_key_problems, load_study_config, load_workflow_config,
-                                study_value_problems)
+from skiacl.config.ipopt import available_linear_solvers, option_problem
+from skiacl.config import (STUDY_SCHEMA_FILE, cross_key_problems, load_study_config, load_workflow_config,
+                           study_value_problems)
 
 CASES = [
     ("study: {threshold: .nan}\n", "study.threshold = nan: expected a finite number"),

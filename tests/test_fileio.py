@@ -58,3 +58,23 @@ def test_sha256_file_matches_hashlib(tmp_path):
     p = tmp_path / "blob"
     p.write_bytes(data)
     assert sha256_file(p) == hashlib.sha256(data).hexdigest()
+
+
+def test_atomic_path_success_renames_error_leaves_nothing_and_umask_applies(tmp_path):
+    target = tmp_path / "deep" / "shard.h5"
+    with pytest.raises(KeyError):
+        with atomic_path(target) as tmp:
+            tmp.write_bytes(b"partial")
+            raise KeyError("writer died")
+    assert not target.exists() and _leftovers(target.parent) == []
+    old = os.umask(0o027)
+    try:
+        with atomic_path(target) as tmp:
+            assert tmp.parent == target.parent and tmp.exists() and not target.exists()
+            tmp.write_bytes(b"complete")
+        tmp_name = tmp
+    finally:
+        os.umask(old)
+    assert target.read_bytes() == b"complete" and not tmp_name.exists()
+    assert target.stat().st_mode & 0o777 == 0o640
+    assert _leftovers(target.parent) == []

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from skiacl.ocp.audit import Auditor, audit_entry, repeats_main_path, start_settings
+from skiacl.ocp.multistart import Auditor, audit_entry, repeats_main_path, start_settings
 from skiacl.ocp.settings import OcpSettings
 from skiacl.study.audit import audit_records, audit_sample, audit_summary, parse_audit
 from skiacl.study.classify import clopper_pearson
@@ -39,7 +39,7 @@ def test_sample_refuses_bad_settings():
 
 def test_config_refuses_bad_audit_values():
     from skiacl.config import ConfigError
-    from skiacl.studyconfig import load_study_config
+    from skiacl.config import load_study_config
     with pytest.raises(ConfigError, match=r"study\.audit\.fraction"):
         load_study_config(None, overrides={"study": {"audit": {"fraction": 2.0}}})
     with pytest.raises(ConfigError, match=r"study\.audit\.starts"):
@@ -87,7 +87,7 @@ def test_summary_counts_class_changes_and_j2_excess():
         {"index": 4, "status": "converged", "objective": 0.3, "peak_acl_r": 1.0, "peak_acl_l": 1.0,
          "iterations": 10, "attempts": "warm_start:Solve_Succeeded"},
     ])
-    recs = audit_records(df, threshold=2000.0)
+    recs = audit_records(df, acl_threshold_n=2000.0)
     assert [r["index"] for r in recs] == [0, 1, 2, 3]
     assert recs[0]["branch"]["injury_prone"] is True and recs[0]["starts"][1]["injury_prone"] is False
     assert recs[1]["starts"][0]["injury_prone"] is None
@@ -102,9 +102,9 @@ def test_summary_counts_class_changes_and_j2_excess():
     assert s["audit_j2_excess_max"] == pytest.approx(0.2)
     assert s["audit_starts"] == ["adaptive", "reference"]
     # the classify rule's fields and its log line
-    from skiacl.pipeline import _audit_fields, count_retried
+    from skiacl.jobs.analysis import audit_fields, count_retried
     lines = []
-    f = _audit_fields(df, 2000.0, 0.95, lines.append)
+    f = audit_fields(df, 2000.0, 0.95, lines.append)
     assert f["audit_class_differs"] == 1 and "differs from the lowest-J2 start's on 1 of 3" in lines[0]
     assert count_retried(df["attempts"], df["status"]) == 0  # audit entries are no fallback
 
@@ -154,10 +154,11 @@ def test_named_extra_starts_are_the_audit_starts_and_keep_the_lowest_j2(coarse_r
     number for that start (same process: deterministic), and the kept record is the minimum."""
     import re
     from skiacl.ocp import PerturbedProblem
-    from skiacl.ocp.problems import _replace, extra_start_plan
+    from skiacl.ocp.perturbed import extra_start_plan
+    from skiacl.ocp.records import replace_settings
     model, ref = coarse_reference
     s = ref.settings
-    multi = PerturbedProblem(model, ref, _replace(s, extra_starts=["reference", "adaptive"]), log=QUIET,
+    multi = PerturbedProblem(model, ref, replace_settings(s, extra_starts=["reference", "adaptive"]), log=QUIET,
                              base=ref.base)
     rec = multi.solve(EPS_AUDIT, index=0).record
     j2 = {a.split(":")[0]: float(m.group(1)) for a in rec.attempts
@@ -171,7 +172,7 @@ def test_named_extra_starts_are_the_audit_starts_and_keep_the_lowest_j2(coarse_r
             assert j2[name] == pytest.approx(audit[start]["j2"], rel=1e-5)
     assert rec.objective == pytest.approx(min(v for v in j2.values() if not math.isnan(v)), rel=1e-5)
     with pytest.raises(ValueError, match=r"ocp\.extra_starts\.0 = 'bogus'"):
-        extra_start_plan(_replace(s, extra_starts=["bogus"]), True)
+        extra_start_plan(replace_settings(s, extra_starts=["bogus"]), True)
 
 
 def test_certification_of_one_landing_reports_the_lowest_j2(coarse_reference, audited):

@@ -14,7 +14,7 @@ import pytest
 
 from skiacl.ocp import OcpSettings, PerturbedProblem
 from skiacl.ocp.continuation import _base_point, base_sensitivity, predict, warm_start_distance
-from skiacl.ocp.problems import _replace
+from skiacl.ocp.records import replace_settings
 from skiacl.ocp.settings import POSTURE, SOLVE_PATH_ONLY, same_base_problem
 
 QUIET = lambda _m: None  # noqa: E731
@@ -40,7 +40,7 @@ def reference(coarse_reference):
 
 
 def _continuation(s: OcpSettings, **changes) -> OcpSettings:
-    return _replace(s, continuation=dict(s.continuation, enabled=True, **changes))
+    return replace_settings(s, continuation=dict(s.continuation, enabled=True, **changes))
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +75,7 @@ def test_sensitivity_matches_central_differences(problem, reference, numerics):
     The forward difference (first order: error delta |z''|/2, measured up to 0.5 %) is checked to
     5 % too, so a jump off the branch fails here instead of cancelling in the central one."""
     from skiacl.ocp.collocation import build_transcription
-    from skiacl.ocp.problems import per_objective
+    from skiacl.ocp.objectives import per_objective
     s = problem.s
     tight = s.ipopt_options(True, warm=True) | {"tol": 1e-10, "constr_viol_tol": 1e-10, "acceptable_tol": 1e-10}
     tr = build_transcription(problem.model, problem.mesh, per_objective(problem.model, s), ipopt_options=tight,
@@ -121,7 +121,7 @@ def test_predictor_is_closer_than_the_unperturbed_start(model, reference, numeri
     floating-point environments and grew in proportion to eps (bench/results/numerics_spread.json);
     at 0.3 deg it was 0.31 on one and 0.92 on another, no longer first order."""
     eps = 1e-4 * np.array([1.0, -1.0, 0.8, 0.5, 1.0, -0.8, 0.5])  # rad
-    s = _replace(reference.settings, ipopt_warm=dict(reference.settings.ipopt_warm, **TIGHT))
+    s = replace_settings(reference.settings, ipopt_warm=dict(reference.settings.ipopt_warm, **TIGHT))
     problem = PerturbedProblem(model, reference, _continuation(s), log=QUIET)
     tr = problem.ctr
     z, lx, lg, lbx, ubx = _base_point(problem, reference.base, tr)
@@ -156,7 +156,7 @@ def test_continuation_reaches_the_direct_solution(model, reference, numerics):
     floating-point environments, even at 0.005 deg (J2 6e-4 apart, 0.18 deg; at 0.5 deg up to
     4e-3; bench/results/numerics_spread.json, probe), so no bound on that comparison is
     machine-free."""
-    s = _replace(reference.settings, ipopt_warm=dict(reference.settings.ipopt_warm, **LOCAL))
+    s = replace_settings(reference.settings, ipopt_warm=dict(reference.settings.ipopt_warm, **LOCAL))
     direct = PerturbedProblem(model, reference, s, log=QUIET)
     cont = PerturbedProblem(model, reference, _continuation(s), log=QUIET)
     assert direct.base is cont.base is reference.base  # the stored OP_per(0): the same start for both
@@ -208,13 +208,13 @@ def test_settings_that_define_the_same_base_problem(reference):
     for k in SOLVE_PATH_ONLY:
         assert k in {f.name for f in dataclasses.fields(OcpSettings)}
     assert same_base_problem(s, _continuation(s, max_steps=3))
-    assert same_base_problem(s, _replace(s, extra_starts=[{"mu_strategy": "adaptive"}]))
-    assert not same_base_problem(s, _replace(s, ipopt_per={"mu_init": 1e-2}))
-    assert not same_base_problem(s, _replace(s, fix_muscle_states_at_t1=True))
+    assert same_base_problem(s, replace_settings(s, extra_starts=[{"mu_strategy": "adaptive"}]))
+    assert not same_base_problem(s, replace_settings(s, ipopt_per={"mu_init": 1e-2}))
+    assert not same_base_problem(s, replace_settings(s, fix_muscle_states_at_t1=True))
 
 
 def test_op_per_only_keys_are_settings():
-    from skiacl.pipeline import OP_PER_ONLY
+    from skiacl.variants import OP_PER_ONLY
     names = {f.name for f in dataclasses.fields(OcpSettings)}
     assert set(OP_PER_ONLY) <= names and set(SOLVE_PATH_ONLY) <= set(OP_PER_ONLY)
     # the refinement refines OP_ref (whose refined states give OP_per its boundary conditions)

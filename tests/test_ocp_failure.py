@@ -8,7 +8,9 @@ from skiacl.config import REPO_ROOT
 from skiacl.data import load_recording
 from skiacl.model import SkierModel
 from skiacl.ocp import OcpSettings, PerturbedProblem, TrackingData
-from skiacl.ocp.problems import ReferenceSolution, _record, guess_from_data, reference_mesh
+from skiacl.ocp.guesses import guess_from_data
+from skiacl.ocp.records import make_record
+from skiacl.ocp.tracking import ReferenceSolution, reference_mesh
 from skiacl.ocp.collocation import build_transcription
 
 RECORDING = REPO_ROOT / "data" / "recordings" / "synthetic_landing.csv"
@@ -33,7 +35,7 @@ def cheap_reference():
     tr = build_transcription(model, mesh, zero, ipopt_options={"print_level": 0})
     z = tr.pack(X, U)
     sol = {"z": z, "f": 0.0, "stats": {"return_status": "Solve_Succeeded"}, "wall": 0.0}
-    rec = _record(tr, sol, z - 1, z + 1, s.touchdown_threshold, [])
+    rec = make_record(tr, sol, z - 1, z + 1, s.touchdown_threshold, [])
     ref = ReferenceSolution(rec, mesh, data.touchdown_estimate, float(mesh.nodes[1]), 1, {}, data, s, 0.0)
     return model, ref, s
 

@@ -8,7 +8,7 @@ import numpy as np
 
 from skiacl.ocp import io
 from skiacl.ocp.collocation import Mesh
-from skiacl.ocp.problems import ReferenceSolution, TrackingData
+from skiacl.ocp.tracking import ReferenceSolution, TrackingData
 from skiacl.ocp.settings import OcpSettings
 from study_fakes import fake_result
 
@@ -32,12 +32,13 @@ def test_save_reference_fsyncs_before_the_rename(tmp_path, monkeypatch):
         events.append(("replace", os.fspath(a), os.fspath(b)))
         return real_replace(a, b)
 
-    monkeypatch.setattr(io.os, "fsync", fsync)
-    monkeypatch.setattr(io.os, "replace", replace)
+    monkeypatch.setattr(os, "fsync", fsync)  # the writes go through skiacl.fileio.atomic_path
+    monkeypatch.setattr(os, "replace", replace)
     out = tmp_path / "ref.h5"
     ref = tiny_reference()
     io.save_reference(out, ref, {"config_hash": "abc"})
-    tmp = str(out) + ".tmp"
+    tmp = events[0][1]  # the temporary file beside the target
+    assert os.path.dirname(tmp) == str(tmp_path) and tmp != str(out)
     assert events == [("fsync", tmp), ("replace", tmp, str(out)), ("fsync", str(tmp_path))]
     back = io.load_reference(out)
     np.testing.assert_array_equal(back.record.X, ref.record.X)

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from skiacl.ocp import PerturbedProblem
-from skiacl.ocp.problems import _fade, resample_reference
+from skiacl.ocp.perturbed import fade
+from skiacl.ocp.tracking import resample_reference
 from skiacl.ocp.collocation import default_bounds, max_dynamics_violation
 from skiacl.ocp.io import load_reference, save_reference
 from skiacl.ocp.settings import POSTURE
@@ -172,8 +173,8 @@ def test_kinematic_guess_is_consistent(model, perturbed, reference):
             seg = sum(X[q[n]] for n in upto) - sum(B[q[n]] for n in upto)
             np.testing.assert_allclose(seg[after], 0.0, atol=1e-12)
     # velocity offsets: the fade's analytic derivative times the position offsets' amplitudes
-    f_leg, df_leg = _fade(t, t[0], max(reference.touchdown, t[0] + 2 * (t[1] - t[0])))
-    f_tr, df_tr = _fade(t, t[0], t[-1])
+    f_leg, df_leg = fade(t, t[0], max(reference.touchdown, t[0] + 2 * (t[1] - t[0])))
+    f_tr, df_tr = fade(t, t[0], t[-1])
     i_tr = q["trunk"]
     np.testing.assert_allclose(X[model.nq + i_tr] - B[model.nq + i_tr], eps[0] * df_tr, atol=1e-12)
     np.testing.assert_allclose(X[i_tr] - B[i_tr], eps[0] * f_tr, atol=1e-12)
@@ -188,7 +189,7 @@ def test_kinematic_guess_is_consistent(model, perturbed, reference):
 
 def test_fade_and_its_derivative():
     t = np.linspace(-0.1, 0.6, 7001)
-    f, df = _fade(t, 0.0, 0.5)
+    f, df = fade(t, 0.0, 0.5)
     assert f[0] == 1.0 and f[-1] == 0.0 and np.all(np.diff(f) <= 0)
     fd = np.gradient(f, t)
     np.testing.assert_allclose(df[1:-1], fd[1:-1], atol=2e-3)  # (3 / (2 * 0.5)) * 1e-3 grid error
@@ -256,8 +257,8 @@ def test_multi_start_keeps_the_successful_solve_with_lowest_objective(model, per
     """ocp.extra_starts: the landing is solved again with other IPOPT options from the same warm
     start; the kept record is the converged one with the lowest J2, never worse than one start."""
     import re
-    from skiacl.ocp.problems import _replace
-    s = _replace(reference.settings, extra_starts=[{"mu_strategy": "adaptive"}, {"mu_init": 1e-2}])
+    from skiacl.ocp.records import replace_settings
+    s = replace_settings(reference.settings, extra_starts=[{"mu_strategy": "adaptive"}, {"mu_init": 1e-2}])
     multi = PerturbedProblem(model, reference, s, base=perturbed.base, log=lambda _m: None)
     eps = np.array([3.0, -4.0, 3.0, 1.5, 2.0, -2.0, -1.0])
     single = perturbed.solve(eps, index=1).record

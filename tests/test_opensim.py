@@ -23,7 +23,7 @@ from skiacl.config import REPO_ROOT, load_model_params
 from skiacl.data import RecordingError, load_recording
 from skiacl.data.kinematics import ANGLE_COLUMNS
 from skiacl.data.opensim import PRESETS, ground_to_slope, read_table, slope_to_ground
-from skiacl.data.recording import COLUMNS
+from skiacl.data.format import COLUMNS
 from skiacl.data.synthetic import generate_synthetic_landing
 
 SLOPE = 27.8
@@ -553,8 +553,9 @@ def solved_files(tmp_path_factory, model, clean):
     from skiacl.config import canonical_json
     from skiacl.ocp.collocation import Mesh
     from skiacl.ocp.io import save_reference
-    from skiacl.ocp.problems import (Analysis, BaseSolution, LandingResult, ReferenceSolution,
-                                     SolveRecord, TrackingData)
+    from skiacl.ocp.analysis import Analysis
+    from skiacl.ocp.records import BaseSolution, LandingResult, SolveRecord
+    from skiacl.ocp.tracking import ReferenceSolution, TrackingData
     from skiacl.ocp.settings import POSTURE, OcpSettings
     from skiacl.study.store import write_shard
     from study_fakes import fake_result
@@ -685,8 +686,10 @@ def _solve_window_reference(path: Path, solved_files, before: float, after: floa
     solve's own touchdown ``td_solved`` (interpolated within a mesh interval)."""
     from skiacl.ocp.collocation import Mesh
     from skiacl.ocp.io import load_reference, save_reference
-    from skiacl.ocp.problems import Analysis, ReferenceSolution, SolveRecord
-    from skiacl.study.export import _config_of
+    from skiacl.ocp.analysis import Analysis
+    from skiacl.ocp.records import SolveRecord
+    from skiacl.ocp.tracking import ReferenceSolution
+    from skiacl.study.export import config_of
     ref = load_reference(solved_files["reference"])
     r, t = ref.record, solved_files["t"]
     td = ref.data.touchdown_estimate
@@ -701,7 +704,7 @@ def _solve_window_reference(path: Path, solved_files, before: float, after: floa
     k1 = int(np.argmin(np.abs(tw - (td_solved - 0.1))))
     cut = ReferenceSolution(rec, Mesh(float(tw[0]), np.diff(tw)), td_solved, float(tw[k1]), k1, ref.rms_error,
                             ref.data, ref.settings, ref.build_seconds, None, "not needed by the test")
-    info = _config_of(solved_files["reference"])
+    info = config_of(solved_files["reference"])
     save_reference(path, cut, {"config": json.dumps(info["config"]), "config_hash": info["config_hash"],
                                "synthetic_recording": True})
     return path
@@ -732,7 +735,8 @@ def test_exported_reference_passes_check_recording_cli(tmp_path, solved_files):
 
 
 def test_export_medoids_rule_function(tmp_path, solved_files):
-    from skiacl import pipeline
+    from skiacl.jobs.analysis import read_classification
+    from skiacl.jobs.export import run_export_medoids
     from skiacl.study.classify import classify
     from skiacl.study.store import read_landings
     c = classify(read_landings(solved_files["landings"]), 2000.0)
@@ -741,12 +745,12 @@ def test_export_medoids_rule_function(tmp_path, solved_files):
     out = tmp_path / "export" / "medoids"
     rec_json = tmp_path / "recording.json"
     rec_json.write_text(json.dumps({"synthetic": False}))          # as if the recording were measured
-    index = pipeline.run_export_medoids(out, solved_files["landings"], csv, recording_json=rec_json,
-                                        mot_preset="gait2392", log=lambda m: None)
+    index = run_export_medoids(out, solved_files["landings"], csv, recording_json=rec_json,
+                               mot_preset="gait2392", log=lambda m: None)
     on_disk = json.loads((out / "index.json").read_text())
     assert on_disk == json.loads(json.dumps(index))
     from skiacl.study.medoid import medoid_landings
-    expected = medoid_landings(pipeline.read_classification(csv))
+    expected = medoid_landings(read_classification(csv))
     for group, i in expected.items():
         g = on_disk["groups"][group]
         assert g["index"] == i

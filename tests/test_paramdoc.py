@@ -1,4 +1,4 @@
-"""Tests of the parameter documentation (skiacl.paramdoc) and of the sources in config/model.yaml."""
+"""Tests of the parameter documentation (skiacl.config.paramdoc) and of the sources in config/model.yaml."""
 from __future__ import annotations
 
 import copy
@@ -7,8 +7,8 @@ import pytest
 import yaml
 
 from skiacl.config import DEFAULT_MODEL_FILE, load_yaml
-from skiacl.paramdoc import (DEFAULT_OUTPUT, estimate_reason, iter_entries, iter_sources, main,
-                             render_parameter_table)
+from skiacl.config.paramdoc import (DEFAULT_OUTPUT, estimate_reason, iter_entries, iter_sources, main,
+                                    render_parameter_table)
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +62,7 @@ def test_docs_parameters_md_up_to_date():
     assert DEFAULT_OUTPUT.is_file()
     assert DEFAULT_OUTPUT.read_text(encoding="utf-8") == render_parameter_table(), (
         "docs/parameters.md is out of date with config/model.yaml; "
-        "run: python -m skiacl.paramdoc --output docs/parameters.md")
+        "run: python -m skiacl.config.paramdoc --output docs/parameters.md")
 
 
 def test_cli_check_and_output(tmp_path):

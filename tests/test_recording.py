@@ -15,7 +15,7 @@ from skiacl.data import Recording, RecordingError, RecordingWarning, load_record
 from skiacl.data import write_recording
 from skiacl.data.kinematics import (ANGLE_COLUMNS, SkiGeometry, leg_points,
                                     lowest_ski_point, touchdown_index)
-from skiacl.data.recording import COLUMNS
+from skiacl.data.format import COLUMNS
 from skiacl.data.synthetic import (DEFAULT_SEED, SOURCE_PREFIX, generate_synthetic_landing,
                                    hip_normal_path, main as synthetic_main)
 
@@ -678,7 +678,7 @@ def test_window_is_checked_to_half_a_sample(tmp_path, landing):
     window to its resolution and loads; 0.6 of a sample short is refused. OP_ref's mesh then ends
     on the record's last sample instead of refusing it."""
     from skiacl.ocp import OcpSettings, TrackingData
-    from skiacl.ocp.problems import reference_mesh
+    from skiacl.ocp.tracking import reference_mesh
     frame, meta = landing
     dt = float(np.median(np.diff(frame["time"])))
     end = 0.65

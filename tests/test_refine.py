@@ -170,7 +170,7 @@ def test_refinement_stops_at_the_first_level_within_the_tolerance(coarse_referen
 
 
 def test_with_node_splits_the_interval_that_holds_it():
-    from skiacl.ocp.problems import with_node
+    from skiacl.ocp.tracking import with_node
     m = Mesh.uniform(0.13, 0.02, 26)
     n = with_node(m, 0.1602)
     assert n.n == m.n + 1 and np.isclose(n.duration, m.duration, rtol=0, atol=1e-12)

@@ -285,7 +285,7 @@ CAP = 30  # IPOPT iterations: the impossible landing would take ~900 iterations 
 FAILED_SHARD = """
 import json, sys
 import numpy as np
-from skiacl import pipeline
+from skiacl.jobs import environment, montecarlo
 import skiacl.ocp
 from skiacl.study.store import read_provenance
 
@@ -303,11 +303,11 @@ class Capped(skiacl.ocp.PerturbedProblem):
         super().__init__(model, ref, s, log)
 
 
-skiacl.ocp.PerturbedProblem = Capped
-pipeline.perturbations_for = lambda *a, **k: np.array([eps] * (stop - start))
-with pipeline.job_environment(tree + "/failed_shard.log") as log:
-    pipeline.run_shard(shard, tree + "/results/base/reference.h5", tree + "/results/base/perturbations.csv",
-                       cfg, start=start, stop=stop, log=log)
+skiacl.ocp.PerturbedProblem = montecarlo.PerturbedProblem = Capped
+montecarlo.perturbations_for = lambda *a, **k: np.array([eps] * (stop - start))
+with environment.job_environment(tree + "/failed_shard.log") as log:
+    montecarlo.run_shard(shard, tree + "/results/base/reference.h5", tree + "/results/base/perturbations.csv",
+                         cfg, start=start, stop=stop, log=log)
 """
 
 BAD = 0  # the impossible landing the failure tests look at (shard 0 holds landings 0 and 1)
@@ -317,7 +317,7 @@ RETRIED = "warm_start:Infeasible_Problem_Detected;homotopy_1/2:Solve_Succeeded;h
 @pytest.fixture(scope="module")
 def failed_study(tiny_study, tmp_path_factory) -> dict:
     """The tiny study with shard 0 (landings 0 and 1) re-solved from an impossible perturbation
-    (real OP_per solves by pipeline.run_shard, in their own process, iterations capped at CAP) and
+    (real OP_per solves by montecarlo.run_shard, in their own process, iterations capped at CAP) and
     the converged landing of shard 1 (landing 2) marked as solved only after the homotopy fallback
     (its ``attempts`` edited and the shard's content checksum renewed: the tiny config has
     homotopy_steps 1); then the merge and the analysis, and the report, through the CLI. (Shard 0
@@ -848,12 +848,13 @@ def test_hdf5_files_are_closed_on_every_error_path(tmp_path, monkeypatch, tiny_s
     good = [write_shard(tmp_path / f"s{k}.h5", [fake_result(i) for i in range(2 * k, 2 * k + 2)], PROV)
             for k in range(2)]
     assert open_hdf5_files() == 0
-    real = store._write_block
+    real = store.write.write_block
 
     def boom(f, offset, block):
         real(f, offset, block)
         raise RuntimeError("disk on fire")
-    monkeypatch.setattr(store, "_write_block", boom)
+    monkeypatch.setattr(store.write, "write_block", boom)
+    monkeypatch.setattr(store.merge, "write_block", boom)
     for call in (lambda: write_shard(tmp_path / "x.h5", [fake_result(0)], PROV),
                  lambda: merge_shards(good, tmp_path / "m.h5")):
         with pytest.raises(RuntimeError, match="disk on fire"):
@@ -876,7 +877,7 @@ def test_hdf5_files_are_closed_on_every_error_path(tmp_path, monkeypatch, tiny_s
     with pytest.raises(KeyError, match="no landing with index 9"):
         store.read_trajectory(write_shard(tmp_path / "s2.h5", [fake_result(0)], PROV), 9)
     assert open_hdf5_files() == 0
-    assert not list(tmp_path.glob("*.tmp"))
+    assert not list(tmp_path.glob("*.tmp*"))
     # skiacl.ocp.io: a failing save keeps the old file and removes its .tmp; a damaged file fails to load
     ref_src = tiny_study / "results/base/reference.h5"
     ref = load_reference(ref_src)
@@ -913,7 +914,7 @@ def test_content_checksum_detects_edits_and_is_renewed_by_the_writers(tmp_path):
 
 
 def test_retried_counts_only_landings_solved_after_the_fallback():
-    from skiacl.pipeline import count_retried
+    from skiacl.jobs.analysis import count_retried
     attempts = ["warm_start:Solve_Succeeded", RETRIED, "warm_start:Infeasible_Problem_Detected;homotopy_1/2:"
                 "Infeasible_Problem_Detected", RETRIED.replace("Solve_Succeeded", "Solved_To_Acceptable_Level")]
     status = ["converged", "converged", "failed", "acceptable"]

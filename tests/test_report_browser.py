@@ -25,7 +25,7 @@ from test_workflow_e2e import ANIMATIONS, CONFIG, snakemake
 
 pytestmark = pytest.mark.slow
 
-VERMILLION, BLUE = (0xD5, 0x5E, 0x00), (0x00, 0x72, 0xB2)  # skiacl.study.figures.RIGHT / LEFT
+VERMILLION, BLUE = (0xD5, 0x5E, 0x00), (0x00, 0x72, 0xB2)  # skiacl.figures.kit.RIGHT / LEFT
 
 
 def browser() -> str:
@@ -78,21 +78,22 @@ def test_medoid_skis_touch_the_snow_at_igc(tiny_study):
     skis, which on the tiny study's 20 ms mesh carry kilonewtons one node after IGC), the skis
     drawn are exactly those points, and the medoid is the one medoid_landings picks. The old
     per-angle-median drawing had its ski tips up to a metre in the air."""
-    from skiacl import pipeline
+    from skiacl.jobs.analysis import read_classification
+    from skiacl.jobs.figures import medoid_panels
     from skiacl.model import SkierModel
-    from skiacl.study import figures as F
+    from skiacl.figures.study import fig_medoid_stick_figures
     from skiacl.study.medoid import medoid_landings
 
     base = tiny_study / "results" / "base"
     medoids = json.loads((base / "medoids.json").read_text())
-    cls = pipeline.read_classification(base / "classification.csv")
+    cls = read_classification(base / "classification.csv")
     assert {g: m["index"] for g, m in medoids.items()} == medoid_landings(cls)
     model = SkierModel.from_config(None)
-    panels = pipeline.medoid_panels(medoids, base / "landings.h5", model)
+    panels = medoid_panels(medoids, base / "landings.h5", model)
     drawn = [g for g, p in panels.items() if p is not None]
     assert drawn, "the tiny study should have at least one included landing"
     names = list(model.point_names)
-    fig = F.fig_medoid_stick_figures(panels, names, caption_note="")
+    fig = fig_medoid_stick_figures(panels, names, caption_note="")
     for k, g in enumerate(panels):
         p = panels[g]
         if p is None:
@@ -113,10 +114,10 @@ def test_medoid_skis_touch_the_snow_at_igc(tiny_study):
 
 
 def test_reference_figure_annotates_the_stored_peaks(tiny_study):
-    from skiacl import pipeline
+    from skiacl.jobs.figures import reference_acl_figure
     base = tiny_study / "results" / "base"
     stored = json.loads((base / "reference.json").read_text())
-    fig, a = pipeline.reference_acl_figure(base / "reference.h5", 2000.0)
+    fig, a = reference_acl_figure(base / "reference.h5", 2000.0)
     ann = {t.get_gid(): t for t in fig.axes[0].texts if t.get_gid()}
     for k, side in enumerate(("r", "l")):
         peak, when = stored["peak_acl_n"][side], stored["peak_time_after_igc_s"][side]
@@ -201,7 +202,7 @@ def test_cli_animates_a_landing(tiny_study, tmp_path):
     with the landing's stored peaks; a missing --index is a one-line error."""
     import sys
 
-    from skiacl.study.animate import count_frames
+    from skiacl.figures.animate import count_frames
     from skiacl.study.store import read_landings
     df = read_landings(tiny_study / "results/base/landings.h5")
     row = df[df["status"].isin(["converged", "acceptable"])].iloc[0]

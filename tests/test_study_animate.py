@@ -1,11 +1,11 @@
-"""Animations (skiacl.study.animate): frame times, state interpolation, GIFs written with the
+"""Animations (skiacl.figures.animate): frame times, state interpolation, GIFs written with the
 asked-for frame count and frame duration, contact-force arrows where the skis are in the snow."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from skiacl.study import animate as A
+from skiacl.figures import animate as A
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +50,7 @@ def test_gif_has_the_asked_for_frames(tmp_path, model):
     from PIL import Image
     motion = falling_motion(model)
     out = tmp_path / "a" / "landing.gif"
-    s = A.animate_landing(motion, model, out, threshold=2000.0, fps=8, duration=1.5, dpi=40,
+    s = A.animate_landing(motion, model, out, acl_threshold_n=2000.0, fps=8, duration=1.5, dpi=40,
                           caption_note="SYNTHETIC demonstration recording")
     assert s["frames"] == 12 and A.count_frames(out) == 12
     assert s["slow_motion"] == pytest.approx(15.0)
@@ -65,21 +65,21 @@ def test_gif_has_the_asked_for_frames(tmp_path, model):
     assert all(np.abs(frames[k + 1] - frames[k]).sum() > 0 for k in range(len(frames) - 1))
     assert sorted(p.name for p in out.parent.iterdir()) == ["landing.gif"]  # no temporary left
     # a window and another frame rate
-    s2 = A.animate_landing(motion, model, tmp_path / "b.gif", threshold=2000.0, fps=5, duration=1.0, start=0.04,
+    s2 = A.animate_landing(motion, model, tmp_path / "b.gif", acl_threshold_n=2000.0, fps=5, duration=1.0, start=0.04,
                            end=0.09, dpi=30)
     assert s2["frames"] == 5 and A.count_frames(tmp_path / "b.gif") == 5 and s2["window_s"] == [0.04, 0.09]
     with pytest.raises(ValueError, match="outside"):
-        A.animate_landing(motion, model, tmp_path / "c.gif", threshold=2000.0, start=-1.0)
+        A.animate_landing(motion, model, tmp_path / "c.gif", acl_threshold_n=2000.0, start=-1.0)
     with pytest.raises(ValueError, match="unknown animation format"):
-        A.animate_landing(motion, model, tmp_path / "c.avi", threshold=2000.0)
+        A.animate_landing(motion, model, tmp_path / "c.avi", acl_threshold_n=2000.0)
     if not A.ffmpeg_available():
         with pytest.raises(ValueError, match="ffmpeg"):
-            A.animate_landing(motion, model, tmp_path / "c.mp4", threshold=2000.0)
+            A.animate_landing(motion, model, tmp_path / "c.mp4", acl_threshold_n=2000.0)
 
 
 @pytest.mark.skipif(not A.ffmpeg_available(), reason="ffmpeg is not installed: MP4 cannot be written here")
 def test_mp4(tmp_path, model):
-    s = A.animate_landing(falling_motion(model), model, tmp_path / "l.mp4", threshold=2000.0, fps=5, duration=1.0,
+    s = A.animate_landing(falling_motion(model), model, tmp_path / "l.mp4", acl_threshold_n=2000.0, fps=5, duration=1.0,
                           dpi=30)
     assert s["frames"] == 5 and (tmp_path / "l.mp4").stat().st_size > 1000
 

@@ -20,7 +20,7 @@ def small() -> pd.DataFrame:
 
 
 def test_classify_by_hand():
-    c = classify(small(), threshold=2000.0)
+    c = classify(small(), acl_threshold_n=2000.0)
     assert c["included"].tolist() == [True, True, True, False, True, False, True]
     np.testing.assert_array_equal(c["peak_acl_max"], [2500, 2100, 2000, np.nan, 1999, np.nan, 3000])
     assert c["peak_leg"].tolist() == ["r", "l", "r", None, "r", None, "r"]
@@ -28,11 +28,11 @@ def test_classify_by_hand():
     assert c["injury_prone"].tolist() == [True, True, False, False, False, False, True]
     assert c["injury_prone"].dtype == bool and c["included"].dtype == bool
     assert "injury_prone" not in small()  # input untouched
-    assert classify(small(), threshold=1990.0)["injury_prone"].tolist() == [True, True, True, False, True, False, True]
+    assert classify(small(), acl_threshold_n=1990.0)["injury_prone"].tolist() == [True, True, True, False, True, False, True]
 
 
 def test_summary_by_hand_and_scipy():
-    s = summary(small(), threshold=2000.0)
+    s = summary(small(), acl_threshold_n=2000.0)
     assert (s["n_total"], s["n_converged"], s["n_acceptable"], s["n_failed"], s["n_included"],
             s["n_injury_prone"], s["n_injury_prone_r"], s["n_injury_prone_l"]) == (7, 3, 2, 2, 5, 3, 2, 1)
     assert s["fraction"] == pytest.approx(3 / 5)
@@ -47,7 +47,7 @@ def test_summary_by_hand_and_scipy():
 
 def test_summary_random_frame():
     df = random_landings(300, seed=4)
-    s = summary(df, threshold=2200.0)
+    s = summary(df, acl_threshold_n=2200.0)
     ok = df["status"].isin(["converged", "acceptable"])
     k = int((np.maximum(df["peak_acl_r"], df["peak_acl_l"])[ok] > 2200.0).sum())
     assert s["n_included"] == ok.sum() == 300 - 7 and s["n_injury_prone"] == k
@@ -60,7 +60,7 @@ def test_degenerate_and_errors():
     all_failed = small().assign(status="failed")
     s = summary(all_failed)
     assert s["n_included"] == 0 and np.isnan(s["fraction"]) and np.isnan(s["ci_low"])
-    s0 = summary(small(), threshold=1e9)
+    s0 = summary(small(), acl_threshold_n=1e9)
     assert s0["n_injury_prone"] == 0 and s0["ci_low"] == 0.0 and s0["ci_high"] > 0
     bad = small()
     bad.loc[0, "peak_acl_r"] = np.nan

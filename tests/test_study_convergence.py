@@ -7,8 +7,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from skiacl.figures.captions import convergence_caption
 from skiacl.study.classify import clopper_pearson
-from skiacl.study.convergence import convergence_caption, running_fraction
+from skiacl.study.convergence import running_fraction
 
 
 def _table():
@@ -38,7 +39,7 @@ def test_caption_says_synthetic_and_the_final_numbers():
 
 
 def test_rule_function_writes_figure_and_caption(tmp_path):
-    from skiacl.pipeline import run_fig_convergence
+    from skiacl.jobs.figures import run_fig_convergence
     df = _table().assign(status=np.where(_table()["included"], "converged", "failed"), return_status="",
                          attempts="", peak_leg="r")
     csv = tmp_path / "classification.csv"

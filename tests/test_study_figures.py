@@ -4,7 +4,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skiacl.study import figures as F
+from skiacl.figures.captions import CAPTION_KINDS, caption
+from skiacl.figures.kit import LEFT, RIGHT, save_figure
+from skiacl.figures.model import fig_model
+from skiacl.figures.reference import fig_reference_acl
+from skiacl.figures.skier import MUSCLES, muscle_paths
+from skiacl.figures.study import fig_medoid_stick_figures, fig_peak_histograms, fig_posture_boxplots, fig_sweep
 from skiacl.study.classify import classify, summary, sweep_table
 from study_fakes import random_landings
 
@@ -30,7 +35,7 @@ def written(out) -> None:
     for ext in ("pdf", "png"):
         p = out.parent / f"{out.name}.{ext}"
         assert p.exists() and p.stat().st_size > 1000, p
-        assert not (out.parent / f"{out.name}.{ext}.tmp").exists()
+        assert not [q for q in out.parent.iterdir() if ".tmp" in q.name]  # no temporary file left
     assert (out.parent / f"{out.name}.pdf").read_bytes().startswith(b"%PDF")
     assert (out.parent / f"{out.name}.png").read_bytes().startswith(b"\x89PNG")
 
@@ -44,25 +49,25 @@ def test_fig_model(tmp_path, model_points, horizontal):
     P, names = model_points
     assert names[:3] == ["hip", "head", "knee_r"] and "ski_l_9" in names
     out = tmp_path / f"fig1_{horizontal}"
-    fig = F.fig_model(P, names, 27.8, caption_note=NOTE, horizontal_snow=horizontal, snow_y=0.155,
-                      left_offset=(0.0, 0.0) if horizontal else (0.03, 0.0), out=out)
+    fig = fig_model(P, names, 27.8, caption_note=NOTE, horizontal_snow=horizontal, snow_y=0.155,
+                    left_offset=(0.0, 0.0) if horizontal else (0.03, 0.0), out=out)
     written(out)
     assert has_note(fig)
     ax = fig.axes[0]
     labels = [t.get_text() for leg in ax.get_children() if isinstance(leg, type(ax.get_legend()))
               for t in leg.get_texts()]
-    for m in F.MUSCLES:
+    for m in MUSCLES:
         assert m.replace("_", " ") in labels
     assert "left leg" in labels and "right leg" in labels and "ski hinge" in labels
     with pytest.raises(ValueError, match="shape"):
-        F.fig_model(P[:, :5], names, 27.8, caption_note=NOTE)
+        fig_model(P[:, :5], names, 27.8, caption_note=NOTE)
 
 
 def test_muscle_paths_are_on_the_right_side(model_points):
     P, names = model_points
     pts = {n: P[:, k] for k, n in enumerate(names)}
-    paths = F.muscle_paths(pts, "r")
-    assert list(paths) == list(F.MUSCLES)
+    paths = muscle_paths(pts, "r")
+    assert list(paths) == list(MUSCLES)
     # the skier faces +x: knee extensors run in front of the knee, gastrocnemius behind it
     knee = pts["knee_r"]
     assert np.array(paths["rectus_femoris"])[1, 0] > knee[0]
@@ -72,16 +77,16 @@ def test_muscle_paths_are_on_the_right_side(model_points):
 
 def test_fig_peak_histograms_and_boxplots(tmp_path):
     df = classify(random_landings(80, seed=3), 2000.0)
-    fig = F.fig_peak_histograms(df, 2000.0, caption_note=NOTE, out=tmp_path / "fig2.pdf")
+    fig = fig_peak_histograms(df, 2000.0, caption_note=NOTE, out=tmp_path / "fig2.pdf")
     written(tmp_path / "fig2")
     assert has_note(fig) and len(fig.axes) == 2
-    fig = F.fig_posture_boxplots(df, caption_note=NOTE, out=tmp_path / "fig3ab")
+    fig = fig_posture_boxplots(df, caption_note=NOTE, out=tmp_path / "fig3ab")
     written(tmp_path / "fig3ab")
     assert "(a) Injury prone" in fig.axes[0].get_title() and "(b) Non-injury prone" in fig.axes[1].get_title()
     # an empty group and no included landings at all still draw
-    F.fig_posture_boxplots(classify(random_landings(20), 1e9), caption_note=NOTE, out=tmp_path / "empty")
+    fig_posture_boxplots(classify(random_landings(20), 1e9), caption_note=NOTE, out=tmp_path / "empty")
     written(tmp_path / "empty")
-    F.fig_peak_histograms(random_landings(5).assign(status="failed"), 2000.0, caption_note="", out=tmp_path / "h0")
+    fig_peak_histograms(random_landings(5).assign(status="failed"), 2000.0, caption_note="", out=tmp_path / "h0")
     written(tmp_path / "h0")
 
 
@@ -92,8 +97,8 @@ def test_fig_medoid_stick_figures(tmp_path, model):
     P = points_at_posture(model, post, peak_leg="l")  # straight skis, lowest point on the snow
     P[0] += 3.0  # somewhere down the slope
     panels = {"injury_prone": {"points": P, "index": 17, "peak_leg": "l", "posture": post}, "non_injury_prone": None}
-    fig = F.fig_medoid_stick_figures(panels, model.point_names, caption_note=NOTE, slope_deg=27.8,
-                                     out=tmp_path / "fig3cd")
+    fig = fig_medoid_stick_figures(panels, model.point_names, caption_note=NOTE, slope_deg=27.8,
+                                   out=tmp_path / "fig3cd")
     written(tmp_path / "fig3cd")
     assert fig.axes[0].get_title() == "(c) Injury prone: landing 17"
     assert fig.axes[1].get_title() == "(d) Non-injury prone"
@@ -107,14 +112,14 @@ def test_fig_medoid_stick_figures(tmp_path, model):
         np.testing.assert_allclose(xd, P[0, cols] - hip_x)  # centred on the hip, drawn as given
         np.testing.assert_allclose(yd, P[1, cols])
     # the P leg (left here) is drawn vermillion, the CL leg blue
-    assert skis["ski_l"].get_color() == F.RIGHT and skis["ski_r"].get_color() == F.LEFT
+    assert skis["ski_l"].get_color() == RIGHT and skis["ski_r"].get_color() == LEFT
     legend = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
     assert legend == ["leg with peak ACL force (P)", "contralateral leg (CL)"]
 
 
 def test_fig3b_legend_is_off_the_data():
     df = classify(random_landings(80, seed=3), 2000.0)
-    fig = F.fig_posture_boxplots(df, caption_note=NOTE)
+    fig = fig_posture_boxplots(df, caption_note=NOTE)
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     canvas = FigureCanvasAgg(fig)
     canvas.draw()
@@ -129,13 +134,13 @@ def test_fig3b_legend_is_off_the_data():
 def test_fig_reference_acl(tmp_path):
     t = np.linspace(0.5, 0.55, 11)  # nodes, N = 10
     acl = np.vstack([np.linspace(0, 2500, 10), np.linspace(0, 1500, 10)])
-    fig = F.fig_reference_acl(t, acl, 0.51, 2000.0, caption_note=NOTE, out=tmp_path / "ref")
+    fig = fig_reference_acl(t, acl, 0.51, 2000.0, caption_note=NOTE, out=tmp_path / "ref")
     written(tmp_path / "ref")
     assert has_note(fig)
-    F.fig_reference_acl(0.5 * (t[1:] + t[:-1]), acl, float("nan"), 2000.0, caption_note=NOTE, out=tmp_path / "r2")
+    fig_reference_acl(0.5 * (t[1:] + t[:-1]), acl, float("nan"), 2000.0, caption_note=NOTE, out=tmp_path / "r2")
     written(tmp_path / "r2")
     with pytest.raises(ValueError):
-        F.fig_reference_acl(t[:5], acl, 0.51, 2000.0, caption_note=NOTE)
+        fig_reference_acl(t[:5], acl, 0.51, 2000.0, caption_note=NOTE)
 
 
 def annotations(fig) -> dict:
@@ -147,15 +152,15 @@ def test_fig_reference_acl_annotates_the_landing_peaks_not_the_flight_transient(
     mid = 0.5 * (t[1:] + t[:-1])
     acl = np.vstack([np.where(mid < 0.02, 4500.0, 100.0 + 1000 * np.exp(-((mid - 0.135) / 0.01) ** 2)),
                      np.where(mid < 0.02, 3000.0, 50.0 + 300 * np.exp(-((mid - 0.155) / 0.01) ** 2))])
-    fig = F.fig_reference_acl(t, acl, 0.1, 2000.0, caption_note=NOTE)
+    fig = fig_reference_acl(t, acl, 0.1, 2000.0, caption_note=NOTE)
     ann = annotations(fig)
     # no stored peaks given: the same rule as the solver's analysis, from IGC on
     assert ann["peak_r"].get_text() == "1100 N at 35 ms after IGC"
     assert ann["peak_l"].get_text() == "350 N at 55 ms after IGC"
     assert ann["peak_r"].xy == pytest.approx((35.0, 1100.0))
     # stored peaks given: exactly those
-    fig = F.fig_reference_acl(t, acl, 0.1, 2000.0, caption_note=NOTE, peak_acl=[1234.4, 281.0],
-                              peak_time_after_igc=[0.0412, 0.0301])
+    fig = fig_reference_acl(t, acl, 0.1, 2000.0, caption_note=NOTE, peak_acl=[1234.4, 281.0],
+                            peak_time_after_igc=[0.0412, 0.0301])
     ann = annotations(fig)
     assert ann["peak_r"].get_text() == "1234 N at 41 ms after IGC" and ann["peak_r"].xy == pytest.approx((41.2, 1234.4))
     assert ann["peak_l"].get_text() == "281 N at 30 ms after IGC"
@@ -163,24 +168,24 @@ def test_fig_reference_acl_annotates_the_landing_peaks_not_the_flight_transient(
     (span,) = [p for p in fig.axes[0].patches if p.get_label().startswith("before contact")]
     assert span.get_x() == pytest.approx(-95.0) and span.get_x() + span.get_width() == pytest.approx(0.0)
     with pytest.raises(ValueError, match="both"):
-        F.fig_reference_acl(t, acl, 0.1, 2000.0, caption_note=NOTE, peak_acl=[1.0, 2.0])
+        fig_reference_acl(t, acl, 0.1, 2000.0, caption_note=NOTE, peak_acl=[1.0, 2.0])
 
 
 def test_fig_sweep(tmp_path):
     df = random_landings(100, seed=2)
     tab = sweep_table({"baseline": summary(df), "threshold 2500 N": summary(df, 2500.0),
                        "all failed": summary(df.assign(status="failed"))})
-    fig = F.fig_sweep(tab, caption_note=NOTE, out=tmp_path / "sweep")
+    fig = fig_sweep(tab, caption_note=NOTE, out=tmp_path / "sweep")
     written(tmp_path / "sweep")
     assert [t.get_text() for t in fig.axes[0].get_yticklabels()] == ["baseline", "threshold 2500 N", "all failed"]
 
 
 def test_pdf_is_reproducible(tmp_path):
     df = classify(random_landings(50, seed=1), 2000.0)
-    a = F.fig_peak_histograms(df, 2000.0, caption_note=NOTE)
-    b = F.fig_peak_histograms(df, 2000.0, caption_note=NOTE)
-    pa, _ = F.save_figure(a, tmp_path / "a")
-    pb, _ = F.save_figure(b, tmp_path / "b")
+    a = fig_peak_histograms(df, 2000.0, caption_note=NOTE)
+    b = fig_peak_histograms(df, 2000.0, caption_note=NOTE)
+    pa, _ = save_figure(a, tmp_path / "a")
+    pb, _ = save_figure(b, tmp_path / "b")
     assert b"CreationDate" not in pa.read_bytes()
     assert pa.read_bytes() == pb.read_bytes()
 
@@ -189,26 +194,26 @@ def test_captions():
     s = summary(random_landings(100, seed=2), 2000.0)
     keys = ("n_included", "n_total", "n_failed", "threshold", "n_injury_prone", "fraction", "ci_low", "ci_high",
             "confidence")
-    syn = F.caption("peak_histograms", True, **{k: s[k] for k in keys})
-    real = F.caption("peak_histograms", False, **{k: s[k] for k in keys})
+    syn = caption("peak_histograms", True, **{k: s[k] for k in keys})
+    real = caption("peak_histograms", False, **{k: s[k] for k in keys})
     assert "synthetic" in syn.lower() and "synthetic" not in real.lower()
     assert f"{s['n_included']} of 100" in real and "2000 N" in real and f"{100 * s['fraction']:.1f} %" in real
-    for kind in F.CAPTION_KINDS:
-        assert "synthetic" in F.caption(kind, True).lower()
-        assert F.caption(kind, False)
-    ref = F.caption("reference_acl", False, peak_r=2345.0, time_r=0.0412, peak_l=1800.0, time_l=0.05,
-                    landing_height=1.31, recording_landing_height=1.29)
+    for kind in CAPTION_KINDS:
+        assert "synthetic" in caption(kind, True).lower()
+        assert caption(kind, False)
+    ref = caption("reference_acl", False, peak_r=2345.0, time_r=0.0412, peak_l=1800.0, time_l=0.05,
+                  landing_height=1.31, recording_landing_height=1.29)
     assert "2345 N (right) at 41 ms" in ref and "1.31 m (from the solution" in ref and "metadata gives 1.29 m" in ref
-    med = F.caption("medoid_stick_figures", True, slope_deg=27.8, index_injury_prone=17, distance_injury_prone=0.4,
-                    n_injury_prone=20, no_non_injury_prone=True)
+    med = caption("medoid_stick_figures", True, slope_deg=27.8, index_injury_prone=17, distance_injury_prone=0.4,
+                  n_injury_prone=20, no_non_injury_prone=True)
     assert "27.8°" in med and "(c) is landing 17, 0.40 SD from the median of the 20 injury-prone" in med
     assert "(d) is empty: no non-injury-prone landing." in med and med.startswith("SYNTHETIC")
-    anim = F.caption("animation", True, index=5, n_candidates=4, group_name="non-injury-prone", slope_deg=27.8,
-                     force_scale=0.25, threshold=2000.0, frames=90, fps=15.0, slow_motion=20.0)
+    anim = caption("animation", True, index=5, n_candidates=4, group_name="non-injury-prone", slope_deg=27.8,
+                   force_scale=0.25, threshold=2000.0, frames=90, fps=15.0, slow_motion=20.0)
     assert "Animation of landing 5, the medoid of the 4 non-injury-prone landings (Fig. 3c/d). Left:" in anim
     assert "90 frames at 15 frames per second, 20x slow motion" in anim and anim.startswith("SYNTHETIC")
-    assert "constant moment arms" in F.caption("model", False)
+    assert "constant moment arms" in caption("model", False)
     with pytest.raises(TypeError, match="treshold"):
-        F.caption("sweep", False, treshold=2000)
+        caption("sweep", False, treshold=2000)
     with pytest.raises(ValueError):
-        F.caption("nope", False)
+        caption("nope", False)

@@ -122,7 +122,7 @@ def test_merge_equals_one_big_shard(tmp_path):
     assert prov["config_hash"] == "abc123" and prov["git_commit"] == "deadbeef"
     assert json.loads(prov["merged_from"]) == [["shard_0.h5", 0, 3], ["shard_3.h5", 3, 8], ["shard_8.h5", 8, 12]]
     assert json.loads(prov["merged_differing"]) == []
-    assert not list(tmp_path.glob("*.tmp"))
+    assert not list(tmp_path.glob("*.tmp*"))
 
 
 def test_merge_records_differing_provenance(tmp_path):
@@ -141,7 +141,7 @@ def test_truncated_file_detected(tmp_path):
         fh.truncate(size // 2)
     with pytest.raises(StoreError, match="b.h5"):
         merge_shards([a, b], tmp_path / "m.h5")
-    assert not (tmp_path / "m.h5").exists() and not (tmp_path / "m.h5.tmp").exists()
+    assert not (tmp_path / "m.h5").exists() and not list(tmp_path.glob("*.tmp*"))
     with pytest.raises(StoreError, match="b.h5"):
         read_landings(b)
     (tmp_path / "junk.h5").write_bytes(b"not hdf5 at all")
@@ -215,28 +215,29 @@ def test_write_shard_validates_inputs(tmp_path):
 def test_atomic_write_success_and_failure(tmp_path, monkeypatch):
     dest = tmp_path / "sub" / "s.h5"
     write_shard(dest, results(0, 3), PROV)
-    assert dest.exists() and not (tmp_path / "sub" / "s.h5.tmp").exists()
+    assert dest.exists() and not list((tmp_path / "sub").glob("*.tmp*"))
     before = sha(dest)
 
-    real = store._write_block
+    real = store.write.write_block
 
     def boom(f, offset, block):
         real(f, offset, block)  # the .tmp file now has data in it
-        assert f.filename.endswith(".tmp") and os.path.getsize(f.filename) > 0
+        assert ".tmp" in os.path.basename(f.filename) and os.path.getsize(f.filename) > 0
         raise RuntimeError("disk on fire")
 
-    monkeypatch.setattr(store, "_write_block", boom)
+    monkeypatch.setattr(store.write, "write_block", boom)
+    monkeypatch.setattr(store.merge, "write_block", boom)
     with pytest.raises(RuntimeError, match="disk on fire"):
         write_shard(tmp_path / "new.h5", results(0, 3), PROV)
-    assert not (tmp_path / "new.h5").exists() and not (tmp_path / "new.h5.tmp").exists()
+    assert not (tmp_path / "new.h5").exists() and not list(tmp_path.glob("*.tmp*"))
     # an existing destination survives a failed rewrite untouched
     with pytest.raises(RuntimeError):
         write_shard(dest, results(0, 3), PROV)
-    assert sha(dest) == before and not (tmp_path / "sub" / "s.h5.tmp").exists()
+    assert sha(dest) == before and not list((tmp_path / "sub").glob("*.tmp*"))
     # and a failed merge leaves nothing behind either
     with pytest.raises(RuntimeError):
         merge_shards([dest], tmp_path / "m.h5")
-    assert not (tmp_path / "m.h5").exists() and not (tmp_path / "m.h5.tmp").exists()
+    assert not (tmp_path / "m.h5").exists() and not list(tmp_path.glob("*.tmp*"))
 
 
 def test_timing_keys_union_in_merge(tmp_path):
@@ -290,7 +291,7 @@ def test_version_1_files_still_read(tmp_path):
     p = write_shard(tmp_path / "v1.h5", results(0, 3), PROV)
     with h5py.File(p, "r+") as f:
         f.attrs["format_version"] = np.int64(1)
-        for k in store._REFINE:
+        for k in store.layout.REFINE:
             del f["landings"][k]
         del f["refined"]
     df = read_landings(p)

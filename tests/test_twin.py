@@ -41,7 +41,7 @@ def twin():
     from skiacl.model import SkierModel
     from skiacl.ocp import OcpSettings, TrackingData, solve_study_reference
     from skiacl.ocp.twin import model_hash
-    from skiacl.studyconfig import load_workflow_config
+    from skiacl.config import load_workflow_config
     cfg = load_workflow_config([ROOT / "config" / "twin.yaml"], base=ROOT / "config" / "config.yaml")
     model = SkierModel.from_config(ROOT / cfg["model_parameters"], cfg["model_overrides"])
     meta = json.loads(TWIN.with_suffix(".json").read_text())
@@ -64,7 +64,7 @@ def _truth_internal(model, truth, t):
 
 @pytest.mark.numerics
 def test_op_ref_recovers_the_truth_within_the_noise(twin, numerics):
-    from skiacl.ocp.problems import coordinate_of
+    from skiacl.ocp.analysis import coordinate_of
     model, ref, truth, meta = twin
     rec = ref.record
     assert rec.ok, rec.return_status
@@ -82,7 +82,7 @@ def test_op_ref_recovers_the_truth_within_the_noise(twin, numerics):
 
 @pytest.mark.numerics
 def test_op_per_0_reproduces_the_truth(twin, numerics):
-    from skiacl.ocp.problems import analyse, coordinate_of
+    from skiacl.ocp.analysis import analyse, coordinate_of
     from skiacl.ocp.settings import POSTURE
     model, ref, truth, meta = twin
     assert ref.base is not None, ref.base_failure

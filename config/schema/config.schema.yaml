@@ -433,7 +433,7 @@ properties:
         default: false
       audit:
         description: >-
-          classification-stability audit (skiacl.ocp.audit, skiacl.study.audit): a seeded sample
+          classification-stability audit (skiacl.ocp.multistart, skiacl.study.audit): a seeded sample
           of the landings (u_i from SeedSequence(seed, spawn_key=(i, 1)), the k smallest, k =
           max(min_landings, ceil(fraction n)), at most n) is solved again from independent starts;
           J2, peak ACL and class of each start are recorded in the landing's attempts, and
@@ -523,7 +523,7 @@ properties:
         default: [0.0, 0.0]
       animation:
         description: >-
-          the landing animations (skiacl.study.animate: the reference and each group's medoid
+          the landing animations (skiacl.figures.animate: the reference and each group's medoid
           landing; python -m skiacl animate takes the same settings as options)
         type: object
         default: {}

@@ -45,10 +45,8 @@ def _reference_config(args) -> dict:
     """The workflow's config for solve-reference / check-recording: config/config.yaml with the
     --config files merged over it (as snakemake --configfile), then --recording, --preset and
     --columns FILE (a YAML/JSON mapping) over its recording section, validated again."""
-    from .config import load_yaml
-    from .pipeline import deep_merge
-    from .studyconfig import STUDY_SCHEMA_FILE, check_study_values, load_workflow_config
-    from .config import validate_against_schema
+    from .config import (STUDY_SCHEMA_FILE, check_study_values, deep_merge, load_workflow_config, load_yaml,
+                         validate_against_schema)
     cfg = load_workflow_config(args.config or (), base=args.base_config)
     over: dict = {}
     if args.recording:
@@ -72,11 +70,11 @@ def _reference_config(args) -> dict:
 def _checked_recording(cfg: dict):
     """The recording loaded with the checks of the reference solve (mesh step, the record length
     the ocp horizon needs, the model's ranges of motion); errors name the file."""
-    from .pipeline import _load_recording, _recording_window
-    win = _recording_window(cfg["ocp"])
+    from .variants import load_configured_recording, recording_window
+    win = recording_window(cfg["ocp"])
     _log(f"loading recording {cfg['recording']['path']} (needs {win['min_duration_before']:g} s before and "
          f"{win['required_after']:g} s after touchdown, mesh step {cfg['ocp']['mesh_step']:g} s)")
-    rec = _load_recording(cfg, log=_log)
+    rec = load_configured_recording(cfg, log=_log)
     if rec.meta.get("synthetic"):
         _log("note: this recording is SYNTHETIC (a demonstration, not a measurement)")
     return rec
@@ -101,7 +99,7 @@ def cmd_solve_reference(args) -> int:
     from .model import SkierModel
     from .ocp import OcpSettings, TrackingData, solve_study_reference
     from .ocp.io import save_reference
-    from .provenance import provenance
+    from .config.provenance import provenance
     cfg = _reference_config(args)
     settings = OcpSettings.from_dict(cfg["ocp"])
     if args.verbose:
@@ -123,7 +121,7 @@ def cmd_solve_reference(args) -> int:
 
 def cmd_opensim_example(args) -> int:
     """Write the SYNTHETIC demonstration landing as an OpenSim coordinates file under a preset."""
-    from .data.opensim import write_example
+    from .data.opensim_example import write_example
     path = write_example(args.out, args.preset, args.recording)
     _log(f"wrote {path} and {path.with_suffix('.json')} (SYNTHETIC demonstration landing, preset {args.preset}, "
          f"OpenSim's ground frame: load it with recording.preset: {args.preset} and recording.frame.kind: ground)")
@@ -132,7 +130,7 @@ def cmd_opensim_example(args) -> int:
 
 def cmd_export(args) -> int:
     """Export the reference, OP_per(0) or landings as OpenSim .sto (and .mot) files."""
-    from .study.export import _config_of, _model_of, export_trajectory, load_trajectory
+    from .study.export import config_of, export_trajectory, load_trajectory, model_of
     from .study.store import read_landings
     results = Path(args.results)
     reference = Path(args.reference) if args.reference else results / "reference.h5"
@@ -159,8 +157,8 @@ def cmd_export(args) -> int:
         if not reference.is_file():
             raise ValueError(f"{reference}: no reference file (run the study first, or give --reference)")
         indices, source = [None], reference
-    model = _model_of(_config_of(source)["config"])
-    synthetic = _config_of(reference).get("synthetic_recording") if reference.is_file() else None
+    model = model_of(config_of(source)["config"])
+    synthetic = config_of(reference).get("synthetic_recording") if reference.is_file() else None
     for i in indices:
         traj = load_trajectory(args.what, reference=reference, landings=landings, index=i, model=model)
         if synthetic is not None:      # a landings file does not carry the recording's flag; its reference does
@@ -203,10 +201,10 @@ def _summary_lines(res, stored: dict | None, stored_from: str | None) -> list[st
 
 def cmd_solve_landing(args) -> int:
     """Re-solve one landing of the study by its global index with IPOPT's full output; writes nothing."""
-    from .pipeline import limit_threads
+    from .jobs.environment import limit_threads
     limit_threads(1)  # as in the shard jobs, before numpy and casadi are loaded
-    from .pipeline import solve_landing
-    from .studyconfig import load_workflow_config
+    from .jobs.montecarlo import solve_landing
+    from .config import load_workflow_config
     cfg = load_workflow_config(args.config or (), base=args.base_config)
     res, stored, paths = solve_landing(cfg, args.index, variant=args.variant, results=args.results,
                                        print_level=args.print_level, log=_log)
@@ -216,10 +214,10 @@ def cmd_solve_landing(args) -> int:
 
 def cmd_animate(args) -> int:
     """Animate the reference, OP_per(0) or one landing of a finished study (GIF, or MP4 with ffmpeg)."""
-    from .pipeline import limit_threads
+    from .jobs.environment import limit_threads
     limit_threads(1)
-    from .pipeline import run_animation
-    from .studyconfig import load_workflow_config
+    from .jobs.animation import run_animation
+    from .config import load_workflow_config
     cfg = load_workflow_config(args.config or (), base=args.base_config)
     anim = cfg["figures"]["animation"]
     res = Path(args.results)
@@ -229,7 +227,7 @@ def cmd_animate(args) -> int:
     out = Path(args.out)
     run_animation(out, source, res / "recording.json", out.with_name(out.name + ".caption.txt"), cfg,
                   reference_h5=res / "reference.h5", landings_h5=res / "landings.h5", medoids_json=res / "medoids.json",
-                  threshold=cfg["study"]["threshold"] if args.threshold is None else args.threshold,
+                  acl_threshold_n=cfg["study"]["threshold"] if args.threshold is None else args.threshold,
                   fps=args.fps or anim["fps"], duration=args.duration or anim["duration_s"],
                   force_scale=args.force_scale or anim["force_scale_m_per_kn"], dpi=args.dpi or anim["dpi"],
                   start=args.start, end=args.end, log=_log)

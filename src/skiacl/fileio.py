@@ -4,8 +4,8 @@ A result file is either absent or complete: it is written to a temporary file in
 directory (a unique name, so two writers never share it), flushed to disk (fsync), given the
 permissions a plain ``open`` would give (0o666 minus the umask), and moved into place with
 ``os.replace``; the directory entry is then flushed where the platform allows. On any error the
-temporary file is removed and the target is left as it was. (HDF5 results go through the same
-steps in :mod:`skiacl.ocp.io` and :mod:`skiacl.study.store`, which also stamp a content hash.)
+temporary file is removed and the target is left as it was. Writers that need a file name (h5py,
+matplotlib's animation writers) write into :func:`atomic_path`'s temporary path.
 """
 from __future__ import annotations
 

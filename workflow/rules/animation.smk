@@ -1,5 +1,6 @@
 # Landings you can watch: the reference and each group's medoid landing as animated stick figures
-# (skiacl.study.animate; GIF through Pillow, MP4 where ffmpeg is installed: figures.animation.format).
+# (skiacl.figures.animate; rule bodies in skiacl.jobs.animation; GIF through Pillow, MP4 where
+# ffmpeg is installed: figures.animation.format).
 # The report shows each as a self-contained HTML page (animation above its caption): its viewer
 # displays PNG, JPEG and SVG images only, but HTML pages in place.
 

@@ -1,5 +1,5 @@
 # Why the unperturbed landings are (or are not) injury prone: OP_ref and OP_per(0) side by side
-# (skiacl.study.coherence) and the ACL-force decomposition figure (skiacl.study.fig_acl).
+# (skiacl.study.coherence) and the ACL-force decomposition figure (skiacl.figures.acl).
 
 
 rule coherence:

@@ -1,14 +1,13 @@
 # Shared imports, config validation, study variants and input/params functions; included first
-# by the Snakefile. Nothing here imports numpy, casadi or matplotlib, so parsing stays fast.
+# by the Snakefile. Nothing here imports casadi or matplotlib, so parsing stays fast.
 import os
 from pathlib import Path
 
 from snakemake.utils import validate
 
 import skiacl
-from skiacl.config import config_hash, load_model_params, validate_against_schema
-from skiacl import pipeline
-from skiacl.studyconfig import check_study_values, validate_config_files
+from skiacl import variants
+from skiacl.config import canonical, check_study_values, validate_against_schema, validate_config_files
 
 
 SCHEMA = "../../config/schema/config.schema.yaml"  # relative to this file
@@ -30,7 +29,7 @@ validate(config, SCHEMA)
 
 # Study variants: "base" plus one per sweep entry (base deep-merged with its overrides). Each
 # merged config is validated as a whole, so a bad override fails here, before any solve.
-VARIANTS = pipeline.variant_configs(config)
+VARIANTS = variants.variant_configs(config)
 for _name, _cfg in VARIANTS.items():
     if _name != "base":
         validate_against_schema({k: v for k, v in _cfg.items() if k != "variant_description"},
@@ -40,23 +39,17 @@ for _name, _cfg in VARIANTS.items():
 # stops `snakemake -n` with a message naming the file and the key. Its hash (after the overrides)
 # and the package version go into the params of the rules that use the model, so changing either
 # reruns exactly those rules.
-MODEL_PARAMS = load_model_params(config["model_parameters"], overrides=config["model_overrides"])
-MODEL_HASH = config_hash(MODEL_PARAMS)
 SKIACL_VERSION = skiacl.__version__
-MODEL_HASHES = {"base": MODEL_HASH}
-for _name, _cfg in VARIANTS.items():
-    if _name != "base":
-        MODEL_HASHES[_name] = config_hash(load_model_params(_cfg["model_parameters"],
-                                                            overrides=_cfg["model_overrides"]))
+MODEL_HASHES = {_name: variants.model_hash(_cfg) for _name, _cfg in VARIANTS.items()}
 
 # Every variant's recording is validated now, with the checks of its recording job, so that a bad
 # file stops the workflow (even `snakemake -n`) before any job runs, naming the config key, the
 # file, the column and the row. (numpy and pandas, which the loader needs, Snakemake imports anyway.)
-pipeline.check_recordings(VARIANTS)
+variants.check_recordings(VARIANTS)
 
 # Report captions say SYNTHETIC when the recording's side-car says so (the recording rule
 # validates the recording itself; this only reads the flag).
-SYNTHETIC = pipeline.recording_is_synthetic(config["recording"]["path"])
+SYNTHETIC = variants.recording_is_synthetic(config["recording"]["path"])
 
 SWEEP = [name for name in VARIANTS if name != "base"]
 # The sweep variant that differs from base only in a solver option that must not change the answer
@@ -68,31 +61,16 @@ if len(_NOISE) > 1:
 NOISE_FLOOR = _NOISE[0] if _NOISE else None
 
 
-def _first_variant_with(key):
-    """variant -> the first variant (in order, base first) with the same key(variant)."""
-    seen, out = {}, {}
-    for v in VARIANTS:
-        out[v] = seen.setdefault(key(v), v)
-    return out
-
-
-# A variant whose OP_per solves would be identical to an earlier variant's (it changes only the
-# threshold, the confidence, the certification, figure settings or the shard size) reuses that
-# variant's shards instead of solving them again: SOLVE_SOURCE[v] names the variant whose
-# results/<v>/shards/ it uses. Variants that change the model, the ocp or the study's
-# n/seed/sd_deg are solved in their own results/<v>/.
-SOLVE_SOURCE = _first_variant_with(
-    lambda v: config_hash(pipeline.shard_config(VARIANTS[v], MODEL_HASHES[v], SKIACL_VERSION)))
-# The certified, merged landings (landings.h5) depend on the solves and on the certification,
-# which depends on the threshold: LANDINGS_SOURCE[v] names the variant whose landings.h5 v
-# analyses. With certification off it is SOLVE_SOURCE[v]; a threshold variant then reuses
-# everything, and with it on it reuses the solves and certifies them for its own threshold.
-CERTIFY = {v: pipeline.certify_config(VARIANTS[v], MODEL_HASHES[v], SKIACL_VERSION) for v in VARIANTS}
-LANDINGS_SOURCE = _first_variant_with(
-    lambda v: (SOLVE_SOURCE[v], config_hash(CERTIFY[v]) if CERTIFY[v] else None))
-# Likewise OP_ref: variants that change only the study or analysis settings share one reference.
-REF_SOURCE = _first_variant_with(
-    lambda v: config_hash(pipeline.reference_config(VARIANTS[v], MODEL_HASHES[v], SKIACL_VERSION)))
+# Which variant's results each variant reuses (skiacl.variants.solve_sources, also used by
+# `skiacl solve-landing`): SOLVE_SOURCE[v] the variant whose results/<v>/shards/ it uses (same OP_per
+# solves), LANDINGS_SOURCE[v] the one whose landings.h5 it analyses (same solves and certification),
+# REF_SOURCE[v] the one whose OP_ref it uses. CERTIFY[v]: its certify job's params (None: off).
+SOURCES = {v: variants.solve_sources(VARIANTS, v, model_hashes=MODEL_HASHES, version=SKIACL_VERSION)
+           for v in VARIANTS}
+SOLVE_SOURCE = {v: s["solves"] for v, s in SOURCES.items()}
+LANDINGS_SOURCE = {v: s["landings"] for v, s in SOURCES.items()}
+REF_SOURCE = {v: s["reference"] for v, s in SOURCES.items()}
+CERTIFY = {v: s["certify"] for v, s in SOURCES.items()}
 
 
 wildcard_constraints:
@@ -107,12 +85,12 @@ def vcfg(wildcards):
 
 def reference_params(wildcards):
     """Config subset of the recording and OP_ref (plus the model hash and the package version)."""
-    return pipeline.reference_config(vcfg(wildcards), MODEL_HASHES[wildcards.variant], SKIACL_VERSION)
+    return variants.reference_config(vcfg(wildcards), MODEL_HASHES[wildcards.variant], SKIACL_VERSION)
 
 
 def shard_params(wildcards):
     """Config subset of the OP_per solves: reference_params plus study n, seed, sd_deg."""
-    return pipeline.shard_config(vcfg(wildcards), MODEL_HASHES[wildcards.variant], SKIACL_VERSION)
+    return variants.shard_config(vcfg(wildcards), MODEL_HASHES[wildcards.variant], SKIACL_VERSION)
 
 
 def recording_files(wildcards):
@@ -123,16 +101,17 @@ def recording_files(wildcards):
 
 
 def shard_hash(wildcards):
-    return config_hash(shard_params(wildcards))
+    """config_hash of shard_params: the hash the merge checks every shard against."""
+    return SOURCES[wildcards.variant]["shard_hash"]
 
 
 def model_params(wildcards):
     """What the figure rules need to build the model (stick figures)."""
     c = vcfg(wildcards)
-    return pipeline.canonical({"model_parameters": c["model_parameters"],
-                               "model_overrides": c["model_overrides"],
-                               "model_hash": MODEL_HASHES[wildcards.variant],
-                               "skiacl_version": SKIACL_VERSION})
+    return canonical({"model_parameters": c["model_parameters"],
+                      "model_overrides": c["model_overrides"],
+                      "model_hash": MODEL_HASHES[wildcards.variant],
+                      "skiacl_version": SKIACL_VERSION})
 
 
 _RANGES = {}
@@ -142,7 +121,7 @@ def ranges(variant):
     """The variant's shard index ranges, computed once (every shard job asks for them twice)."""
     if variant not in _RANGES:
         s = VARIANTS[variant]["study"]
-        _RANGES[variant] = pipeline.shard_ranges(s["n"], s["shard_size"])
+        _RANGES[variant] = variants.shard_ranges(s["n"], s["shard_size"])
     return _RANGES[variant]
 
 
@@ -180,7 +159,7 @@ def figure_value(key):
 
 def animation_params(wildcards):
     """The animation settings (figures.animation) of the job's variant."""
-    return pipeline.canonical(vcfg(wildcards)["figures"]["animation"])
+    return canonical(vcfg(wildcards)["figures"]["animation"])
 
 
 def medoid_indices(wildcards):

@@ -4,7 +4,7 @@
 rule fig_model:
     """Figure 1: the skier model at the recording's posture at touchdown."""
     input:
-        recording_files=recording_files,
+        validated="results/{variant}/recording.h5",
         recording="results/{variant}/recording.json",
     output:
         pdf="results/{variant}/figures/fig1_model.pdf",

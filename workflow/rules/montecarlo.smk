@@ -8,7 +8,7 @@ rule perturbations:
     params:
         n=study_value("n"),
         seed=study_value("seed"),
-        sd_deg=lambda w: pipeline.canonical(vcfg(w)["study"]["sd_deg"]),
+        sd_deg=lambda w: canonical(vcfg(w)["study"]["sd_deg"]),
         skiacl_version=SKIACL_VERSION,
     log:
         "results/{variant}/logs/perturbations.log",

@@ -2,11 +2,13 @@
 
 
 rule recording:
-    """Validate the configured recording and summarise it (rate, duration, touchdown, synthetic)."""
+    """Validate the configured recording, write it as validated (internal units; what the later
+    jobs read) and summarise it (rate, duration, touchdown, synthetic)."""
     input:
         recording_files,
     output:
-        "results/{variant}/recording.json",
+        json="results/{variant}/recording.json",
+        h5="results/{variant}/recording.h5",
     params:
         cfg=reference_params,
     log:
@@ -20,7 +22,7 @@ rule recording:
 rule reference:
     """Solve OP_ref (tracking of the recording) and save it with touchdown, IGC and t1."""
     input:
-        recording=recording_files,
+        recording="results/{variant}/recording.h5",
         summary="results/{variant}/recording.json",
     output:
         h5="results/{variant}/reference.h5",

@@ -2,7 +2,7 @@
 
 Thin: unpacks the snakemake object and calls skiacl.jobs.risk."""
 # ruff: noqa: F821  (snakemake is injected by Snakemake)
-from skiacl.pipeline import job_environment
+from skiacl.jobs.environment import job_environment
 
 with job_environment(snakemake.log[0], snakemake.threads) as log:
     from skiacl.jobs.risk import run_compare_variants

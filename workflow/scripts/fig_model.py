@@ -1,12 +1,12 @@
 """Rule fig_model: Figure 1, the skier model.
 
-Thin: unpacks the snakemake object and calls skiacl.pipeline (see its docstring)."""
+Thin: unpacks the snakemake object and calls skiacl.jobs.figures."""
 # ruff: noqa: F821  (snakemake is injected by Snakemake)
-from skiacl.pipeline import job_environment
+from skiacl.jobs.environment import job_environment
 
 with job_environment(snakemake.log[0], snakemake.threads) as log:
-    from skiacl import pipeline
+    from skiacl.jobs.figures import run_fig_model
 
-    pipeline.run_fig_model(snakemake.input.recording, snakemake.output.pdf, snakemake.output.caption,
-                           snakemake.params.cfg, dpi=snakemake.params.dpi,
-                           left_offset=snakemake.params.left_offset, log=log)
+    run_fig_model(snakemake.input.recording, snakemake.input.validated, snakemake.output.pdf,
+                  snakemake.output.caption, snakemake.params.cfg, dpi=snakemake.params.dpi,
+                  left_offset=snakemake.params.left_offset, log=log)

@@ -1,12 +1,12 @@
 """Rule fig_sensitivity: tornado chart from bench/results/sensitivity.json.
 
-Thin: unpacks the snakemake object and calls skiacl.pipeline (see its docstring)."""
+Thin: unpacks the snakemake object and calls skiacl.jobs.coherence."""
 # ruff: noqa: F821  (snakemake is injected by Snakemake)
-from skiacl.pipeline import job_environment
+from skiacl.jobs.environment import job_environment
 
 with job_environment(snakemake.log[0], snakemake.threads) as log:
-    from skiacl import pipeline
+    from skiacl.jobs.coherence import run_fig_sensitivity
 
-    pipeline.run_fig_sensitivity(snakemake.input.json, snakemake.output.pdf, snakemake.output.caption,
-                                 synthetic=bool(snakemake.params.synthetic), dpi=int(snakemake.params.dpi),
-                                 log=log)
+    run_fig_sensitivity(snakemake.input.json, snakemake.output.pdf, snakemake.output.caption,
+                        synthetic=bool(snakemake.params.synthetic), dpi=int(snakemake.params.dpi),
+                        log=log)

@@ -1,10 +1,10 @@
 """Checkpoint medoids: each group's medoid landing (nearest the group's median IGC posture).
 
-Thin: unpacks the snakemake object and calls skiacl.pipeline (see its docstring)."""
+Thin: unpacks the snakemake object and calls skiacl.jobs.analysis."""
 # ruff: noqa: F821  (snakemake is injected by Snakemake)
-from skiacl.pipeline import job_environment
+from skiacl.jobs.environment import job_environment
 
 with job_environment(snakemake.log[0], snakemake.threads) as log:
-    from skiacl import pipeline
+    from skiacl.jobs.analysis import run_medoids
 
-    pipeline.run_medoids(snakemake.input.classification, snakemake.output.json, log=log)
+    run_medoids(snakemake.input.classification, snakemake.output.json, log=log)

@@ -1,10 +1,10 @@
-"""Rule recording: validate the configured recording and write its JSON summary.
+"""Rule recording: validate the configured recording; write it as validated (HDF5) and its JSON summary.
 
-Thin: unpacks the snakemake object and calls skiacl.pipeline (see its docstring)."""
+Thin: unpacks the snakemake object and calls skiacl.jobs.reference."""
 # ruff: noqa: F821  (snakemake is injected by Snakemake)
-from skiacl.pipeline import job_environment
+from skiacl.jobs.environment import job_environment
 
 with job_environment(snakemake.log[0], snakemake.threads) as log:
-    from skiacl import pipeline
+    from skiacl.jobs.reference import run_recording
 
-    pipeline.run_recording(snakemake.output[0], snakemake.params.cfg, log=log)
+    run_recording(snakemake.output.json, snakemake.output.h5, snakemake.params.cfg, log=log)

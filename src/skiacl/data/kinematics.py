@@ -25,6 +25,8 @@ from typing import Mapping
 
 import numpy as np
 
+from skiacl.config import load_model_params
+
 #: Angle columns of a recording, reporting convention, degrees.
 ANGLE_COLUMNS = ("trunk", "hip_r", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l")
 #: Sign that maps a reporting-convention angle to the internal (model) convention.
@@ -51,7 +53,6 @@ class SkiGeometry:
         ``body.height`` of the parameters. Boot and ski dimensions are not scaled.
         """
         if params is None:
-            from skiacl.config import load_model_params
             params = load_model_params()
         h_ref = float(params["body"]["reference_height"])
         h = float(params["body"]["height"] if body_height is None else body_height)

@@ -1,55 +1,6 @@
 """OpenSim in and out: column presets, the ground -> slope frame transform, .sto/.mot tables.
 
-Column presets
---------------
-A preset maps the column names of an OpenSim file to the recording's columns (see
-:mod:`skiacl.data.recording`), in the same syntax as the loader's ``columns`` mapping: a target
-name, ``"-name"`` to negate, and the four *ground-frame* targets ``pelvis_tx``, ``pelvis_ty``
-(pelvis origin in OpenSim's ground frame, m), ``pelvis_tilt`` and ``lumbar_extension`` (deg or
-rad as the file says), which only the frame transform turns into ``hip_x``, ``hip_y`` and
-``trunk``. Columns a preset does not name are dropped (the loader logs them). Signs, read from the
-model files of opensim-org/opensim-models and the Moco examples of opensim-org/opensim-core:
-
-* all three: ``hip_flexion_*`` + = flexion; ``ankle_angle_*`` + = dorsiflexion; ``pelvis_tilt``
-  and ``lumbar_extension`` are rotations about the ground's / pelvis' z axis (pointing to the
-  subject's right), so + = leaning back (posterior tilt, extension), the sense of the model's
-  internal ``th_T``; ground: x forward, y up.
-* ``gait2392`` (Models/Gait2392_Simbody/gait2392_millard2012muscle.osim): ``knee_angle_r`` range
-  -120..10 deg, flexion negative, read as ``-knee_r``. Hip joint centre in the pelvis frame
-  (-0.0707, -0.0661) m (joint ``hip_r``, location in the parent ``pelvis_offset`` frame).
-* ``rajagopal2015`` (Models/RajagopalModel/Rajagopal2015.osim, now Models/Rajagopal/
-  Rajagopal2016.osim): ``knee_angle_r`` of joint ``walker_knee_r`` range 0..120 deg, flexion
-  positive, read as ``knee_r``; hip joint centre (-0.056276, -0.07849) m.
-* ``moco``: Moco's path-style state names ``/jointset/<joint>/<coordinate>/value`` (speeds
-  ``/speed``, muscle states and controls under ``/forceset`` are dropped). The knee's sign
-  follows its joint: ``/jointset/knee_r/knee_angle_r/value`` (gait2392 family, e.g. Moco's
-  example2DWalking model gait10dof18musc) is ``-knee_r``, ``/jointset/walker_knee_r/knee_angle_r/
-  value`` (Rajagopal, Moco's example3DWalking) is ``knee_r``. Pelvis under ``ground_pelvis`` or
-  ``groundPelvis`` (example2DWalking's referenceCoordinates.sto), lumbar extension under
-  ``back/lumbar_extension`` or ``lumbar/lumbar`` (example2DWalking). It also reads the files
-  :func:`skiacl.study.export` writes: ``/jointset/skiacl_slope/hip_x|hip_y/value`` (m, slope
-  frame) and ``/jointset/skiacl_slope/trunk/value`` (internal ``th_T``, + back: ``-trunk``).
-  Hip joint centre: Rajagopal's when the file has ``walker_knee_*`` columns (a Rajagopal
-  model), otherwise gait2392's (:func:`hip_offset_for`).
-
-Frame transform (``frame = {"kind": "ground", ...}``)
------------------------------------------------------
-OpenSim's ground frame is horizontal (x forward, y up); the recording's slope frame has x along
-the snow surface (downhill +), y normal to it, snow at y = 0. With the slope angle ``a`` (deg;
-default: the model's ``environment.slope``), ``origin_m`` (a point of the snow surface in ground
-coordinates, m) and ``hip_offset_m`` (the hip joint centre in the pelvis frame, m)::
-
-    hip_ground = (pelvis_tx, pelvis_ty) + R(pelvis_tilt) @ hip_offset_m
-    (hip_x, hip_y) = R(a) @ (hip_ground - origin_m)           # R(t) = [[cos, -sin], [sin, cos]]
-    th_T = pelvis_tilt + lumbar_extension + a                  # trunk from the slope normal, + back
-    trunk = -th_T (deg);  hip_r = hip_flexion_r - lumbar_extension   (the model's hip is thigh
-                                                                       relative to the trunk)
-
-The model has one trunk segment (pelvis and torso together), so the model's trunk takes the
-torso's orientation and the hip angle is re-referenced to it; the thighs keep their orientation
-in space. Without pelvis columns (``hip_x``, ``hip_y``, ``trunk`` given in a horizontal frame) the
-same rotation applies with no offset. :func:`slope_to_ground` is the inverse (with lumbar
-extension 0), used to write ``.mot`` files in OpenSim's frame.
+The presets' names, signs and sources and the transform's equations: docs/opensim-presets.md.
 """
 from __future__ import annotations
 
@@ -64,7 +15,7 @@ import numpy as np
 from ..fileio import write_text_atomic
 
 __all__ = ["GROUND_TARGETS", "Preset", "PRESETS", "preset_columns", "hip_offset_for", "FrameSettings",
-           "ground_to_slope", "slope_to_ground", "resample_uniform", "preset_table", "write_example", "write_table",
+           "ground_to_slope", "slope_to_ground", "resample_uniform", "preset_table", "write_table",
            "read_table", "format_number"]
 
 #: Targets that only exist in OpenSim's ground frame (turned into hip_x, hip_y, trunk).
@@ -161,7 +112,7 @@ def preset_columns(name: str | None) -> dict[str, str]:
 
 @dataclass(frozen=True)
 class FrameSettings:
-    """Where the file's positions and trunk angle live (see the module docstring).
+    """Where the file's positions and trunk angle live (see docs/opensim-presets.md).
 
     ``kind`` "slope" (the recording's own frame, no transform) or "ground" (OpenSim's horizontal
     ground frame); ``slope_deg`` the slope angle (deg, None: the model's); ``origin_m`` a snow
@@ -291,37 +242,6 @@ def preset_table(rep: Mapping[str, np.ndarray], t: np.ndarray, preset: str, slop
     cols[first["lumbar_extension"]] = np.zeros_like(ground["pelvis_tilt"])
     cols.update(joints)
     return cols
-
-
-def write_example(path: str | os.PathLike, preset: str, recording: str | os.PathLike | None = None) -> Path:
-    """Write the SYNTHETIC demonstration landing (``data/recordings/synthetic_landing.csv``, or
-    ``recording``) as an OpenSim coordinates file (degrees, ground frame, ``preset``'s names, a
-    header in the style of OpenSim's IK output) with a JSON side-car holding the metadata the
-    loader needs; the preset and the frame are *not* in the side-car (give them in the config or
-    on the command line). For trying the OpenSim path of the workflow; not a measurement."""
-    from skiacl.config import REPO_ROOT
-    from skiacl.data.recording import load_recording
-    src = Path(recording) if recording else REPO_ROOT / "data" / "recordings" / "synthetic_landing.csv"
-    rec = load_recording(src)
-    if preset not in PRESETS:
-        raise ValueError(f"unknown preset {preset!r}; expected one of {', '.join(PRESETS)}")
-    rep = {"hip_x": rec.hip[:, 0], "hip_y": rec.hip[:, 1], **{c: rec.angles[c].to_numpy() for c in rec.angles}}
-    cols = preset_table(rep, rec.time, preset, float(rec.meta["slope_deg"]))
-    path = Path(path)
-    write_table(path, cols, {"inDegrees": "yes"}, title="Coordinates",
-                comments=["", f"SYNTHETIC demonstration landing ({src.name}) in OpenSim's ground frame, "
-                          f"column preset {preset}", ""])
-    synthetic = bool(rec.meta.get("synthetic"))
-    side = {"synthetic": synthetic, "slope_deg": rec.meta["slope_deg"], "body_mass_kg": rec.meta["body_mass_kg"],
-            "body_height_m": rec.meta["body_height_m"],
-            "source": (("SYNTHETIC demonstration landing: " if synthetic else "") + f"{src.name} written by "
-                       f"skiacl.data.opensim.write_example as an OpenSim file (preset {preset}, ground frame); "
-                       f"origin: {rec.meta.get('source')}")}
-    if rec.meta.get("touchdown_time_s") is not None:
-        side["touchdown_time_s"] = rec.meta["touchdown_time_s"]
-    import json
-    write_text_atomic(path.with_suffix(".json"), json.dumps(side, indent=2) + "\n")
-    return path
 
 
 # --------------------------------------------------------------------------- .sto/.mot tables

@@ -1,116 +1,7 @@
 """SYNTHETIC demonstration landing: a made-up, physically consistent stand-in for a recording.
 
-The paper tracked video kinematics of a real safe jump landing (Nachbauer et al. 1996) that are
-not public. This module generates a clearly labelled synthetic recording in the project's format
-(:mod:`skiacl.data.recording`) so that the workflow runs end to end; users with real recordings
-drop in their own file instead. Nothing here is measured, and no figure or table may present the
-output as a measurement. Every number below is an estimate chosen for plausibility.
-
-Construction, generator version 2 (time tau relative to touchdown, t = tau + t_before in the file)
---------------------------------------------------------------------------------------------------
-**Prescribed angles** (reporting convention, degrees: trunk forward lean, knee flexion, ankle
-dorsiflexion, and the ski pitch ``th3`` = foot angle relative to the snow, + = tips up) are sums of
-minimum-jerk blends ``s(u) = 10u^3 - 15u^4 + 6u^5`` (clamped to [0, 1]), C2-smooth without
-overshoot. The trunk, the ankles and the ski pitch are prescribed throughout; the knee only in
-flight (until its ski lands). The hip always follows from the pitch identity
-``hip = trunk + knee - ankle + th3`` (``th3 = -trunk + hip - knee + ankle`` of the kinematic
-chain), so the two skis are parallel, and flat on the snow once ``th3 = 0``. Nominal values (deg,
-leg without its asymmetry offsets):
-
-=========  =======  =============  =====================================  ====================
-angle      flight   touchdown (~)  after touchdown                        end (from 0.40 s)
-=========  =======  =============  =====================================  ====================
-trunk      30       33             to 40 at 0.17 s                        44
-ankle      17       17             to 32 at 0.17 s                        32
-ski th3    2        2              slap-down to 0 over 0..80 ms           0
-knee       38       31             derived (deepest about 102 at 0.2 s)   about 98 (derived)
-hip        53       51             derived (about 109)                    about 108 (derived)
-=========  =======  =============  =====================================  ====================
-
-Phases: *flight preparation* ``tau`` in [-0.25, -0.05] s (the skier extends slightly and leans a
-little forward, "reaching" for the snow); *pre-landing flexion* from -0.03 s (knee, ankle, trunk
-blends start 30 ms before contact, as in drop landings); *ski slap-down* [0, 0.08] s (the tails
-touch first with the tips 2 deg up, then the skis lie flat); *absorption* [0, absorption_time];
-*recovery* to the balanced end posture, reached at ``SETTLE_TIME`` = 0.40 s and held to the end
-(0.55 s, so the last 150 ms; 0.40 s is also the default end of the reference OCP horizon).
-
-**Hip normal to the slope** (hip joint centre, taken as a stand-in for the centre of mass).
-Before touchdown it is ballistic under gravity in the slope frame:
-``y = y_td + v_n tau - g cos(slope) tau^2 / 2`` with ``v_n = -sqrt(2 g landing_height)``
-(data.md; 1.29 m gives 5.03 m/s). ``y_td`` puts the lowest point of either rigid ski (kinematics
-of :mod:`skiacl.data.kinematics`, noise-free angles) at y = 0 exactly at ``tau = 0``, so the
-recording's own touchdown is at ``t_before``. After touchdown the hip's *upward acceleration*
-(the normal deceleration) is prescribed (:func:`hip_normal_path`):
-``a(tau) = a_b + (A - a_b) s(tau / t_on) - A s((tau - t_p) / (tau_a - t_p))``: it rises from the
-ballistic ``a_b = -g cos(slope)`` to a plateau ``A = peak_decel_g * g`` (3.9 g) within
-``t_on = DECEL_ONSET_TIME`` (10 ms, the rise time of a landing impact force), holds it to ``t_p``
-and falls smoothly to 0 at ``tau_a = absorption_time`` (0.2 s); ``t_p`` (75 ms by default) is
-solved so that the normal velocity is exactly 0 at ``tau_a``. The hip path is therefore C2 (in
-fact C4) across touchdown: position, velocity (-5.03 m/s) and acceleration (-g cos(slope)) are
-continuous, the velocity decays monotonically to 0, and the deceleration never exceeds ``A``
-(normal ground reaction about ``A + g cos(slope)`` = 4.8 body weights, within the 3-5 body weights
-of landings). At 200 Hz the velocity changes by at most ``A dt`` = 0.19 m/s per sample. The hip
-sinks ``0.37 m`` (from 1.03 m to 0.66 m). Then it rises by a minimum-jerk blend over
-[``tau_a``, 0.40 s] to the height of the end posture (3 cm higher: the skier comes up a little)
-and stays there. The generator refuses (``ValueError``) a recovery that would unload the skis
-below ``MIN_NORMAL_LOAD`` (25 %) of the normal body weight, i.e. an end posture too far above the
-deepest one.
-
-*Why the absorption is deep.* Stopping 5.03 m/s normal to the slope at no more than 4 g needs at
-least ``v0^2 / (2 * 4 g) = 0.32 m`` of hip travel even at a constant deceleration, and 0.37 m for
-the smooth profile above; with the model's thigh and shank (0.441 m, 0.443 m) that takes the knee
-to about 100 deg (thigh about 70 deg from the slope normal). A shallower absorption needs a
-larger deceleration (``peak_decel_g = 5`` gives a deepest knee of about 94 deg); a shorter
-``absorption_time`` changes the depth little (0.15 s: about 101 deg), a longer one deepens it.
-Likewise the end posture cannot be much higher than
-the deepest one: the 0.2 s between the end of the absorption and 0.40 s allow a rise of only a few
-centimetres before the skis would lift off (about 87 deg at 5 g; 96 deg at 3.9 g). The default end
-posture (knee about 98, hip 108, ankle 34, trunk 44 deg forward) is a low downhill stance that
-puts the centre of mass about 6 cm in front of the ankle, next to the binding centre (7 cm): the
-skier is balanced over the foot, neither back- nor forward-weighted.
-
-**Derived knees and hips.** After its ski's contact, each leg's knee and hip flexion are the
-solution of two equations, *ski pitch* (``th3`` as prescribed) and *ski height* (the tail, the
-lowest point while ``th3 >= 0``, at ``-penetration * s((tau - tau_c) / 0.15 s)``, a snow
-penetration of 1.5 cm growing smoothly after the contact time ``tau_c``), under the prescribed hip
-height, trunk and ankle. The pitch equation is linear (the identity above); the height equation
-``L_thigh cos(th1) = y - L_shank cos(th2) + ... - tail`` (``th2 = th3 - ankle``,
-``th1 = th2 + knee``) is solved in closed form (:func:`solve_knee`), exactly and sample by sample;
-a forward-kinematics self-check confirms pitch and height to 1e-9. The ski that is lower at
-touchdown lands at ``tau = 0``, the other when it reaches the snow (found by root finding; 1.5 ms
-later for the default seed), each knee keeping its flight profile until then. So the knees flex
-fast right after contact, about 900 deg/s on average over the first 50 ms and 650 deg/s over the
-first 100 ms, to the deepest flexion at about ``tau_a``. At the contact itself the knee (and hip)
-flexion *rate* jumps from about 120 deg/s to about 2000-2400 deg/s (``|v_n| / (L_thigh sin th1)``
-with the nearly extended leg): the rigid ski stops while the hip keeps its velocity. This is the
-kinematic signature of the impact, the only point where the angles are not smooth (continuous,
-with a kink; C2 elsewhere). The impulsive part of the impact thus falls on the feet and skis, not
-on the hip (centre of mass), as in a real landing.
-
-**Both legs** share the prescribed movement; each leg adds a constant, seeded offset, uniform in
-``[-asymmetry_deg, asymmetry_deg]``, to its knee (in flight) and to its ankle (throughout); the hip
-follows, so the two skis stay parallel. After contact the knee of each leg is derived from its
-own ankle, so both skis lie on the snow and the knee asymmetry after touchdown comes from the
-ankle offsets.
-
-**Hip along the slope**: ``x = speed tau + g sin(slope) tau^2 / 2`` before touchdown (x = 0 at
-touchdown); after it the acceleration changes smoothly (minimum-jerk over 50 ms) from
-``g sin(slope)`` to ``-decel_after`` (1 m/s^2: friction under loads of several body weights and
-drag outweigh the slope), so the speed stays about ``speed`` (25 m/s).
-
-**Measurement noise**: independent Gaussian, seeded, standard deviation ``noise_deg`` (1 deg) on
-every angle and ``noise_m`` (1 cm) on both hip coordinates, added to the output only (the
-touchdown, the hip path and the derived angles are built noise-free); ``noise_deg = noise_m = 0``
-gives the noise-free movement.
-
-**Random numbers**: ``numpy.random.default_rng(seed)`` draws first the four asymmetry offsets
-(knee_r, ankle_r, knee_l, ankle_l), then the noise (n x 9 standard normals, always drawn, scaled by
-the noise levels), so that for one seed the noise-free and the noisy outputs share their
-asymmetry. Same seed, same output (bit for bit).
-
-Version 1 derived the hip height after touchdown from the slowly flexing joints with the skis flat
-on the snow, so the hip's normal velocity dropped from 5.03 to 0.3 m/s within one sample (about
-100 g); version 2 prescribes the hip's deceleration instead and derives the joints from it.
+Not a measurement: no figure or table may present it as one. Construction, phases, estimates and
+the random-number order: docs/synthetic-landing.md.
 """
 from __future__ import annotations
 
@@ -123,9 +14,10 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import brentq
 
+from skiacl.config import load_model_params
+from skiacl.data.format import ANGLE_CONVENTION_TEXT, FORMAT_NAME, FORMAT_VERSION, FRAME_TEXT, UNITS
 from skiacl.data.kinematics import ANGLE_COLUMNS, SkiGeometry, leg_points, lowest_ski_point
-from skiacl.data.recording import (ANGLE_CONVENTION_TEXT, FORMAT_NAME, FORMAT_VERSION,
-                                   FRAME_TEXT, UNITS, write_recording)
+from skiacl.data.writer import write_recording
 
 GENERATOR = "skiacl.data.synthetic"
 GENERATOR_VERSION = "2"
@@ -135,7 +27,7 @@ SOURCE_PREFIX = "SYNTHETIC demonstration recording, not a measurement"
 #: Prescribed movement: per angle, the initial (flight) value and a list of blends
 #: (start tau s, duration s, change deg). The knee profile is used in flight only (until each
 #: ski lands); after its ski's contact the knee, and at all times the hip, are derived (see
-#: the module docstring).
+#: docs/synthetic-landing.md).
 NOMINAL = {
     "trunk": (30.0, [(-0.25, 0.20, 3.0), (-0.03, 0.20, 7.0), (0.17, 0.23, 4.0)]),
     "knee": (38.0, [(-0.25, 0.20, -7.0), (-0.03, 0.20, 50.0)]),
@@ -341,7 +233,7 @@ def generate_synthetic_landing(seed: int = DEFAULT_SEED, *, rate_hz: float = 200
     Returns ``(frame, meta)``: ``frame`` has the columns ``time, hip_x, hip_y, trunk, hip_r,
     knee_r, ankle_r, hip_l, knee_l, ankle_l`` (s, m, deg in the reporting convention); ``meta`` is
     the JSON side-car (``synthetic: true``, generator, version, seed, all inputs, and the built-in
-    touchdown time ``touchdown_time_s = t_before``). See the module docstring for the construction.
+    touchdown time ``touchdown_time_s = t_before``). See docs/synthetic-landing.md for the construction.
     ``absorption_time`` (s) is when the hip's normal velocity has decayed to 0 after touchdown and
     ``peak_decel_g`` the plateau of its normal deceleration (in units of ``gravity``); both are
     estimates. ``noise_deg = noise_m = 0`` gives the noise-free movement (same seed, same
@@ -350,7 +242,6 @@ def generate_synthetic_landing(seed: int = DEFAULT_SEED, *, rate_hz: float = 200
     segment, boot and ski lengths.
     """
     if params is None:
-        from skiacl.config import load_model_params
         params = load_model_params()
     if rate_hz <= 0 or t_before <= 0 or t_after <= 0 or landing_height <= 0:
         raise ValueError("rate_hz, t_before, t_after and landing_height must be positive")

@@ -2,45 +2,33 @@
 and the paired comparison of the sweep's variants with base (``compare_variants``)."""
 from __future__ import annotations
 
-import json
 import os
-from pathlib import Path
-from typing import Callable, Mapping, Sequence
+from typing import Mapping, Sequence
 
-from ..fileio import write_json_atomic, write_text_atomic
+from ..figures.captions import paired_caption, risk_caption
+from ..figures.risk import fig_paired, fig_risk
+from ..study.paired import compare_variants
+from ..study.risk import risk_analysis
+from .analysis import read_classification
+from .environment import Log, figure_context, write_json
+from .figures import save_outputs
 
 __all__ = ["run_risk_model", "run_compare_variants"]
-
-Log = Callable[[str], None]
 
 
 def _print(msg: str) -> None:
     print(msg, flush=True)
 
 
-def _synthetic(recording_json) -> bool:
-    return bool(json.loads(Path(recording_json).read_text(encoding="utf-8")).get("synthetic", False))
-
-
-def _save(fig, out_pdf, caption_txt, text: str, dpi: int, log: Log) -> None:
-    from ..study.figures import save_figure
-    pdf, png = save_figure(fig, Path(out_pdf).with_suffix(""), dpi=int(dpi))
-    write_text_atomic(caption_txt, text + "\n")
-    log(f"wrote {pdf}, {png} and the caption {caption_txt}")
-
-
 def run_risk_model(classification_csv, recording_json, out_json, out_pdf, caption_txt, *, confidence: float,
                    seed: int, dpi: int = 150, log: Log = _print) -> dict:
     """Fit the risk model (:func:`skiacl.study.risk.risk_analysis`, cross-validation folds from
     ``seed``) to one variant's classification; write risk.json and its figure with caption."""
-    from ..pipeline import SYNTHETIC_NOTE, read_classification
-    from ..study.fig_risk import fig_risk, risk_caption
-    from ..study.risk import risk_analysis
     df = read_classification(classification_csv)
-    synthetic = _synthetic(recording_json)
+    synthetic, note = figure_context(recording_json)
     risk = risk_analysis(df, confidence=float(confidence), seed=int(seed))
     risk["synthetic_recording"] = synthetic
-    write_json_atomic(out_json, risk, nan_as_null=True)
+    write_json(out_json, risk)
     blk = risk["all"]
     if "components" in blk:
         ors = ", ".join(f"{c['name'][4:]} {c['odds_ratio']} ({c['or_ci_low']}-{c['or_ci_high']}, "
@@ -49,8 +37,8 @@ def run_risk_model(classification_csv, recording_json, out_json, out_pdf, captio
             f"cross-validated AUC logistic {blk['cv']['logistic_auc']}, boosted trees {blk['cv']['boosting_auc']}")
     else:
         log(f"risk model: {blk['status']} ({blk['n']} landings, {blk['n_injury_prone']} injury prone)")
-    fig = fig_risk(df, risk, caption_note=SYNTHETIC_NOTE if synthetic else "")
-    _save(fig, out_pdf, caption_txt, risk_caption(risk, synthetic), dpi, log)
+    fig = fig_risk(df, risk, caption_note=note)
+    save_outputs(fig, out_pdf, caption_txt, risk_caption(risk, synthetic), dpi, log)
     return risk
 
 
@@ -59,16 +47,14 @@ def run_compare_variants(classification_csvs: Sequence[str | os.PathLike], varia
                          noise_floor: str | None, confidence: float, dpi: int = 150, log: Log = _print) -> dict:
     """Compare every sweep variant with base, landing by landing
     (:func:`skiacl.study.paired.compare_variants`); write paired.json and its figure."""
-    from ..pipeline import SYNTHETIC_NOTE, read_classification
-    from ..study.fig_risk import fig_paired, paired_caption
-    from ..study.paired import compare_variants
     if list(variants)[:1] != ["base"] or len(variants) != len(classification_csvs):
         raise ValueError("run_compare_variants: one classification per variant, base first")
     tables = {v: read_classification(p) for v, p in zip(variants, classification_csvs)}
     out = compare_variants(tables, noise_floor=noise_floor, confidence=float(confidence))
+    syn, note = figure_context(recording_json)
     out.update({"threshold_base": float(thresholds["base"]), "thresholds": {k: float(v) for k, v in thresholds.items()},
-                "synthetic_recording": _synthetic(recording_json)})
-    write_json_atomic(out_json, out, nan_as_null=True)
+                "synthetic_recording": syn})
+    write_json(out_json, out)
     for v, r in out["variants"].items():
         pd_ = r["peak_difference"]
         log(f"{v} vs base: {r['n_paired']} paired landings; {len(r['became_injury_prone'])} became injury prone, "
@@ -77,7 +63,6 @@ def run_compare_variants(classification_csvs: Sequence[str | os.PathLike], varia
             f"{r['fraction_difference_ci_high']:+.3f}); peak shift HL {pd_.get('hl_shift')} N "
             f"({pd_.get('hl_ci_low')} to {pd_.get('hl_ci_high')}), Wilcoxon p {pd_.get('pvalue')}"
             + (f"; above the noise floor: {r['above_noise_floor']}" if "above_noise_floor" in r else ""))
-    syn = out["synthetic_recording"]
-    fig = fig_paired(out, tables["base"], caption_note=SYNTHETIC_NOTE if syn else "")
-    _save(fig, out_pdf, caption_txt, paired_caption(out, syn), dpi, log)
+    fig = fig_paired(out, tables["base"], caption_note=note)
+    save_outputs(fig, out_pdf, caption_txt, paired_caption(out, syn), dpi, log)
     return out

@@ -18,10 +18,9 @@ Angle functions of knee flexion theta are least-squares polynomials through conf
 Signs (statics of the tibia): every shear term is a load that pushes or pulls the tibia anteriorly
 relative to the femur; the ACL balances it by pulling the tibia posteriorly. ``S_net`` is the
 anterior load from the ground, gravity and inertia transmitted through the shank, i.e. MINUS the
-femur's net joint force on the tibia (which contains the ligament forces). Version 0.3.0 added
-the femur's force itself, with the opposite sign: with the shank inclined forward under a normal
-ground force that force points anteriorly (it is what the PCL and the plateau supply), and it
-was counted as ACL load (about 1-2 kN of the unperturbed landing's peak; issue 12).
+femur's net joint force on the tibia (which contains the ligament forces). The femur's force
+itself must not be added: with the shank inclined forward under a normal ground force it points
+anteriorly (it is what the PCL and the plateau supply) and would be counted as ACL load.
 
 Sources for the structure and numbers: config/model.yaml, section ``acl``, and docs/parameters.md.
 """

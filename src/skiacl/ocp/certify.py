@@ -10,7 +10,7 @@ certified when
 * its class could flip within its mesh error (:func:`skiacl.ocp.refine.numerically_uncertain`),
   when ``study.certify.uncertain`` is on.
 
-A certified landing is solved again from each of the audit's starts (:mod:`skiacl.ocp.audit`); the
+A certified landing is solved again from each of the audit's starts (:mod:`skiacl.ocp.multistart`); the
 study reports the solution of lowest J2 (J2 of the reported, refined solution). A start replaces
 the study path's solution (the branch) only when its J2 is lower by more than :data:`SAME_J2`
 (relative: IPOPT's tolerance, the audit's rule). A *tie* is another converged solution within
@@ -18,7 +18,7 @@ the study path's solution (the branch) only when its J2 is lower by more than :d
 has, so it is flagged and counted in the fraction's numerical bounds.
 
 The study certifies in a job of its own after each shard (``rule certify``,
-:func:`skiacl.pipeline.run_certify`): it reads the stored landings as :class:`Branch` rows,
+:func:`skiacl.jobs.montecarlo.run_certify`): it reads the stored landings as :class:`Branch` rows,
 solves the certified ones from the starts and rewrites the shard with the chosen solutions, so
 the shards' solves do not depend on the threshold or on the certification settings, and a
 variant that changes only those reuses them.
@@ -36,7 +36,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from .audit import SAME_J2
+from .multistart import SAME_J2
 from .refine import numerically_uncertain
 
 __all__ = ["SAME_J2", "Branch", "Certified", "Choice", "in_band", "needs_certification", "choose", "entry",
@@ -45,11 +45,11 @@ __all__ = ["SAME_J2", "Branch", "Certified", "Choice", "in_band", "needs_certifi
 OK = ("converged", "acceptable")
 
 
-def in_band(peaks: Sequence[float], threshold: float, band: Sequence[float]) -> bool:
+def in_band(peaks: Sequence[float], acl_threshold_n: float, band: Sequence[float]) -> bool:
     """Whether the deciding peak max(peaks) (N) lies in [band[0] T, band[1] T]."""
     p = float(np.max(np.asarray(peaks, float)))
     lo, hi = (float(v) for v in band)
-    return bool(np.isfinite(p) and lo * threshold <= p <= hi * threshold)
+    return bool(np.isfinite(p) and lo * acl_threshold_n <= p <= hi * acl_threshold_n)
 
 
 def _errors(res) -> np.ndarray:
@@ -102,7 +102,8 @@ class Branch:
         return _entry("branch", self.status, self.objective, self.peaks, self.errors, self.iterations)
 
 
-def needs_certification(branch: "Branch", threshold: float, band: Sequence[float], uncertain: bool = True) -> bool:
+def needs_certification(branch: "Branch", acl_threshold_n: float, band: Sequence[float],
+                        uncertain: bool = True) -> bool:
     """Whether the landing (a :class:`Branch`; a LandingResult is converted) is certified: its
     solve converged and its deciding peak is in the band, or (``uncertain``, refined study) its
     class could flip within its mesh error. A failed landing is not: it is excluded from the
@@ -110,9 +111,9 @@ def needs_certification(branch: "Branch", threshold: float, band: Sequence[float
     b = branch if isinstance(branch, Branch) else Branch.of(branch)
     if not b.ok:
         return False
-    if in_band(b.peaks, threshold, band):
+    if in_band(b.peaks, acl_threshold_n, band):
         return True
-    return bool(uncertain and b.refined and numerically_uncertain(b.peaks, b.errors, threshold))
+    return bool(uncertain and b.refined and numerically_uncertain(b.peaks, b.errors, acl_threshold_n))
 
 
 def _entry(name: str, status: str, j2: float, peaks, errors, iterations: int) -> str:
@@ -137,7 +138,7 @@ class Choice:
     tie: list = field(default_factory=list)
 
 
-def choose(cands: Mapping[str, tuple], threshold: float, same_j2: float = SAME_J2) -> Choice:
+def choose(cands: Mapping[str, tuple], acl_threshold_n: float, same_j2: float = SAME_J2) -> Choice:
     """The lowest-J2 solution of ``cands`` (name -> (status, J2, deciding peak N), the branch
     first): the converged solution of lowest J2, which replaces the branch only when its J2 is
     lower than the branch's by more than ``same_j2`` relative, or the branch failed (the audit's
@@ -154,7 +155,7 @@ def choose(cands: Mapping[str, tuple], threshold: float, same_j2: float = SAME_J
     tie = []
     if b_st in OK:
         tie = [n for n in ok if n != best and abs(cands[n][1] - b_j2) <= same_j2 * abs(b_j2)
-               and (cands[n][2] > threshold) != (b_p > threshold)]
+               and (cands[n][2] > acl_threshold_n) != (b_p > acl_threshold_n)]
     return Choice(best, [best] + tie if tie else [])
 
 
@@ -171,14 +172,15 @@ class Certified:
     wall_seconds: float
 
 
-def certify(branch: Branch, solved: Mapping[str, object], threshold: float, same_j2: float = SAME_J2) -> Certified:
+def certify(branch: Branch, solved: Mapping[str, object], acl_threshold_n: float,
+            same_j2: float = SAME_J2) -> Certified:
     """Compare the branch with the starts' solutions ``solved`` (name -> LandingResult) and pick
     the lowest-J2 one (:func:`choose`)."""
     cands = {"branch": (branch.status, branch.objective, float(np.max(branch.peaks)))}
     for n, r in solved.items():
         b = Branch.of(r)
         cands[n] = (b.status, b.objective, float(np.max(b.peaks)))
-    choice = choose(cands, threshold, same_j2)
+    choice = choose(cands, acl_threshold_n, same_j2)
     attempts = list(branch.attempts) + [branch.entry()] + [entry(n, r) for n, r in solved.items()] + \
         [f"certified:{choice.chosen}"] + ([f"certify_tie:{','.join(choice.tie)}"] if choice.tie else [])
     its = [max(0, branch.iterations)] + [max(0, int(r.iterations)) for r in solved.values()]
@@ -208,10 +210,10 @@ def certified_landing(c: Certified, branch: Branch, eps_deg) -> object:
     return _as_reported(c.winner, c, branch.index, eps_deg)
 
 
-def certified_result(branch, solved: Mapping[str, object], threshold: float, same_j2: float = SAME_J2):
+def certified_result(branch, solved: Mapping[str, object], acl_threshold_n: float, same_j2: float = SAME_J2):
     """In memory: the LandingResult reported after certifying ``branch`` (the study path's
     LandingResult) against ``solved`` (start name -> LandingResult); ``certification`` is the
     :class:`Choice`. (The study's certify job works on stored landings: :func:`certify`.)"""
     b = Branch.of(branch)
-    c = certify(b, solved, threshold, same_j2)
+    c = certify(b, solved, acl_threshold_n, same_j2)
     return _as_reported(branch if c.winner is None else c.winner, c, branch.index, branch.eps_deg)

@@ -19,6 +19,7 @@ import casadi as ca
 import numpy as np
 
 from ..model import SkierModel
+from .stagecode import nlp_derivatives
 
 
 @dataclass
@@ -247,7 +248,6 @@ def build_transcription(model: SkierModel, mesh: Mesh, objective, n_param: int =
     opts = {"ipopt." + k: v for k, v in (ipopt_options or {}).items()}
     opts.setdefault("print_time", False)
     if derivatives == "compiled":
-        from .stagecode import nlp_derivatives
         hf = ca.Function("objective_hessian", [z, P], [ca.triu(ca.hessian(total, z)[0])])
         der = nlp_derivatives(model.residual, model.nx, model.nu, scale, mesh.steps, hf, n_param,
                               log=log, linear_rows=A, **(codegen or {}))

@@ -22,18 +22,21 @@ each step is predicted with the tangent at the current solution (primal and dual
 bounds) and corrected by IPOPT warm-started from it (OP_per's warm-start options); a failed
 corrector halves the step; the number of corrector solves is bounded. The study's solution of a landing is the local
 optimum on the branch continuously connected to OP_per(0) (README, docs/glossary.md).
+
+``problem`` arguments are :class:`skiacl.ocp.perturbed.PerturbedProblem` objects (that module
+builds on this one, so it is not imported here).
 """
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Callable
+from typing import Callable
 
 import numpy as np
 
-if TYPE_CHECKING:  # pragma: no cover - imports for annotations only (problems imports this module lazily)
-    from .collocation import Transcription
-    from .problems import BaseSolution, PerturbedProblem
+from .collocation import Transcription, build_transcription
+from .objectives import per_objective
+from .records import BaseSolution, make_record
 
 __all__ = ["Sensitivity", "ContinuationStep", "ContinuationResult", "kkt_sensitivity", "posture_seed",
            "base_sensitivity", "predict", "warm_start_distance", "solve_continuation"]
@@ -68,7 +71,7 @@ def barrier_diagonal(z: np.ndarray, lam_x: np.ndarray, lbx: np.ndarray, ubx: np.
     return np.abs(lam_x) / np.maximum(gap, floor)
 
 
-def kkt_sensitivity(tr: "Transcription", z: np.ndarray, lam_x: np.ndarray, lam_g: np.ndarray,
+def kkt_sensitivity(tr: Transcription, z: np.ndarray, lam_x: np.ndarray, lam_g: np.ndarray,
                     lbx: np.ndarray, ubx: np.ndarray, dbound: np.ndarray, p: np.ndarray | None = None) -> Sensitivity:
     """Sensitivity of the solution (z, lam_x, lam_g) of ``tr``'s NLP when the fixed variables'
     values (lbx = ubx) move by ``dbound`` (n_var, k) per unit parameter. The other bounds enter
@@ -110,12 +113,12 @@ def kkt_sensitivity(tr: "Transcription", z: np.ndarray, lam_x: np.ndarray, lam_g
     return Sensitivity(dz, dlam_x, dlam_g, int(A.size), time.perf_counter() - t0)
 
 
-def posture_seed(problem: "PerturbedProblem", h: float = 1e-3) -> np.ndarray:
+def posture_seed(problem, h: float = 1e-3) -> np.ndarray:
     """d lbx / d eps = d ubx / d eps (n_var, 7) in scaled variables, per radian: how eps moves
     the fixed values of OP_per's boundary conditions. eps moves the posture at t1 and, with
     ``match_muscle_states_at_t1``, the fibre lengths at t1 with the muscle-tendon lengths (linear
     in q: the model's moment arms are constant), so central differences of
-    :meth:`PerturbedProblem.state_bounds` with step ``h`` rad are exact up to rounding (about
+    :meth:`~skiacl.ocp.perturbed.PerturbedProblem.state_bounds` with step ``h`` rad are exact up to rounding (about
     1e-13 relative). Entries whose bounds do not move (infinite or constant) are 0."""
     tr = problem.tr
     k = len(problem.posture_idx)
@@ -131,7 +134,7 @@ def posture_seed(problem: "PerturbedProblem", h: float = 1e-3) -> np.ndarray:
     return seed
 
 
-def _base_point(problem: "PerturbedProblem", base: "BaseSolution", tr: "Transcription | None" = None):
+def _base_point(problem, base: BaseSolution, tr: Transcription | None = None):
     """Packed z, multipliers and bounds of OP_per(0) in ``tr`` (default the problem's)."""
     tr = tr or problem.tr
     xl, xh = problem.state_bounds(np.zeros(len(problem.posture_idx)))
@@ -140,8 +143,8 @@ def _base_point(problem: "PerturbedProblem", base: "BaseSolution", tr: "Transcri
     return z, np.asarray(base.lam_x, float), np.asarray(base.lam_g, float), lbx, ubx
 
 
-def base_sensitivity(problem: "PerturbedProblem", base: "BaseSolution",
-                     tr: "Transcription | None" = None) -> Sensitivity:
+def base_sensitivity(problem, base: BaseSolution,
+                     tr: Transcription | None = None) -> Sensitivity:
     """S = dz*/deps at OP_per(0) (``base``), primal and dual, 7 directions (per radian)."""
     z, lx, lg, lbx, ubx = _base_point(problem, base, tr)
     return kkt_sensitivity(tr or problem.tr, z, lx, lg, lbx, ubx, posture_seed(problem))
@@ -201,7 +204,7 @@ class ContinuationResult:
         return int(sum(max(st.iterations, 0) for st in self.steps))
 
 
-def solve_continuation(problem: "PerturbedProblem", eps_rad: np.ndarray, attempts: list,
+def solve_continuation(problem, eps_rad: np.ndarray, attempts: list,
                        log: Log | None = None) -> ContinuationResult:
     """Follow OP_per(s eps), s: 0 -> 1, from OP_per(0) (``problem.base`` with its sensitivity).
 
@@ -209,8 +212,6 @@ def solve_continuation(problem: "PerturbedProblem", eps_rad: np.ndarray, attempt
     failed corrector, never below ``min_step``; at most ``max_steps`` corrector solves. After an
     accepted intermediate step the tangent is recomputed at the new solution. Each step is appended
     to ``attempts``. Returns the last accepted solve's record when s reached 1."""
-    from .problems import _record
-
     c = problem.s.continuation
     tr = problem.ctr
     eps_rad = np.asarray(eps_rad, float)
@@ -225,7 +226,7 @@ def solve_continuation(problem: "PerturbedProblem", eps_rad: np.ndarray, attempt
         lbx, ubx = tr.bounds(xl, xh)
         zp, lxp, lgp = predict(z, lx, lg, sens, eps_rad * (s_new - s), lbx, ubx)
         sol = tr.solve(zp, lbx, ubx, lam_x0=lxp, lam_g0=lgp)
-        rec = _record(tr, sol, lbx, ubx, problem.s.touchdown_threshold, attempts)
+        rec = make_record(tr, sol, lbx, ubx, problem.s.touchdown_threshold, attempts)
         st = ContinuationStep(s_new, str(sol["stats"].get("return_status", "")), rec.ok,
                               int(sol["stats"].get("iter_count", -1)), float(sol["wall"]),
                               warm_start_distance(zp, sol["z"]))
@@ -249,7 +250,7 @@ def solve_continuation(problem: "PerturbedProblem", eps_rad: np.ndarray, attempt
     return out
 
 
-def sensitivity_or_none(problem: "PerturbedProblem", base: "BaseSolution", log: Log | None = None) -> Sensitivity | None:
+def sensitivity_or_none(problem, base: BaseSolution, log: Log | None = None) -> Sensitivity | None:
     """:func:`base_sensitivity`, or None (with a warning) when the reduced KKT matrix is singular:
     the continuation then computes nothing and every landing takes the warm-start path."""
     try:
@@ -263,17 +264,14 @@ def sensitivity_or_none(problem: "PerturbedProblem", base: "BaseSolution", log: 
     return sens
 
 
-def _fits(sens: Sensitivity | None, tr: "Transcription") -> bool:
+def _fits(sens: Sensitivity | None, tr: Transcription) -> bool:
     return sens is not None and sens.dz.shape[0] == tr.n_var and sens.dlam_g.shape[0] == tr.n_con
 
 
-def prepare(problem: "PerturbedProblem", log: Log | None = None) -> tuple["Transcription | None", Sensitivity | None]:
+def prepare(problem, log: Log | None = None) -> tuple[Transcription | None, Sensitivity | None]:
     """The corrector's solver (OP_per with ``OcpSettings.corrector_options``) and the sensitivity
     at OP_per(0) (the stored one when it fits the mesh, else computed here). (None, None) without
-    an OP_per(0) solution to start from: the study then solves every landing the old way."""
-    from .collocation import build_transcription
-    from .problems import per_objective
-
+    an OP_per(0) solution to start from: the study then solves every landing by the warm start."""
     if problem.base is None:
         if log:
             log("warning: ocp.continuation needs OP_per(0) (warm_start_from: op_per_0); solving without it")

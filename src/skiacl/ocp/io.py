@@ -14,15 +14,19 @@ group ``refined``: OP_ref's refinement levels (JSON attribute ``levels``), ``fin
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import h5py
 import numpy as np
 
+from ..fileio import atomic_path
+from .analysis import Analysis
 from .collocation import Mesh
-from .problems import Analysis, BaseSolution, ReferenceSolution, SolveRecord, TrackingData
+from .continuation import Sensitivity
+from .records import BaseSolution, SolveRecord
+from .refine import Level, Refinement
 from .settings import OcpSettings
+from .tracking import ReferenceSolution, TrackingData
 
 
 def _json(obj) -> str:
@@ -35,24 +39,12 @@ def _json(obj) -> str:
     return json.dumps(obj, sort_keys=True, default=default)
 
 
-def _fsync(path: str | Path, directory: bool = False) -> None:
-    """Flush a file's (or, with ``directory``, a directory's entries') data to the disk."""
-    fd = os.open(path, os.O_RDONLY | (getattr(os, "O_DIRECTORY", 0) if directory else 0))
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
 def save_reference(path: str | Path, ref: ReferenceSolution, provenance: dict | None = None) -> None:
-    """Write the reference solution to ``path``: a temporary file in the same directory, flushed to
-    the disk (fsync) before it is renamed into place, then the directory flushed, so that a crash
-    leaves either the old file or the complete new one, never a renamed but unwritten file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
+    """Write the reference solution to ``path`` atomically (:func:`skiacl.fileio.atomic_path`: a
+    temporary file in the same directory, flushed to the disk before it is renamed into place, then
+    the directory flushed), so that a crash leaves either the old file or the complete new one."""
     rec = ref.record
-    try:
+    with atomic_path(path) as tmp:
         with h5py.File(tmp, "w", track_order=True) as f:
             f.attrs["kind"] = "skiacl OP_ref solution"
             for k, v in (provenance or {}).items():
@@ -105,12 +97,6 @@ def save_reference(path: str | Path, ref: ReferenceSolution, provenance: dict | 
                     g.attrs["units"] = "scaled decision variables (and multipliers) per rad of eps"
             if ref.refinement is not None:
                 _save_refinement(f.create_group("refined"), ref.refinement)
-        _fsync(tmp)
-        os.replace(tmp, path)
-        _fsync(path.parent, directory=True)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 def _save_refinement(g, rf) -> None:
@@ -140,7 +126,6 @@ def _save_refinement(g, rf) -> None:
 
 
 def _load_refinement(g, coarse_rec: SolveRecord, coarse_mesh: Mesh):
-    from .refine import Level, Refinement
     a = g.attrs
     out = Refinement(levels=[Level(**lv) for lv in json.loads(a["levels"])], record=coarse_rec, mesh=coarse_mesh,
                      window=tuple(int(v) for v in a["window"]), final_level=int(a["final_level"]),
@@ -178,7 +163,6 @@ def load_reference(path: str | Path) -> ReferenceSolution:
                                 str(b.attrs["return_status"]), int(b.attrs["iterations"]),
                                 float(b.attrs["objective"]), float(b.attrs["wall_seconds"]))
             if "sensitivity" in b:
-                from .continuation import Sensitivity
                 g = b["sensitivity"]
                 base.sensitivity = Sensitivity(g["dz"][()], g["dlam_x"][()], g["dlam_g"][()],
                                                int(g.attrs["n_active"]), float(g.attrs["seconds"]))

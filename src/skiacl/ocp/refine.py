@@ -34,6 +34,9 @@ from typing import Callable
 import numpy as np
 
 from .collocation import Mesh, Transcription, build_transcription
+from .objectives import per_objective
+from .records import make_record
+from .tracking import solve_reference
 
 Log = Callable[[str], None]
 
@@ -192,14 +195,14 @@ def peaks_change(new, old, floor: float = 0.0) -> float:
     return float(np.max(np.abs(n - o)) / max(float(np.max(np.abs(n))), floor, 1e-300))
 
 
-def numerically_uncertain(peaks, errors, threshold: float) -> bool:
-    """True when the threshold test ``max(peaks) > threshold`` could flip with each knee's peak
-    anywhere in peak +- error (N): max(peak - error) <= threshold < max(peak + error). A NaN
+def numerically_uncertain(peaks, errors, acl_threshold_n: float) -> bool:
+    """True when the threshold test ``max(peaks) > acl_threshold_n`` could flip with each knee's peak
+    anywhere in peak +- error (N): max(peak - error) <= acl_threshold_n < max(peak + error). A NaN
     peak or error (no estimate) counts as uncertain."""
     p, e = np.asarray(peaks, float), np.asarray(errors, float)
     if not (np.all(np.isfinite(p)) and np.all(np.isfinite(e))):
         return True
-    return bool(np.max(p - e) <= threshold < np.max(p + e))
+    return bool(np.max(p - e) <= acl_threshold_n < np.max(p + e))
 
 
 @dataclass
@@ -243,7 +246,7 @@ class Refinement:
 
 
 class Refiner:
-    """Refines OP_per landings of one :class:`~skiacl.ocp.problems.PerturbedProblem`: builds (and
+    """Refines OP_per landings of one :class:`~skiacl.ocp.perturbed.PerturbedProblem`: builds (and
     keeps, up to ``cache_size``) one transcription per refined mesh, solves each level."""
 
     def __init__(self, problem, r: RefinementSettings, log: Log = print):
@@ -260,7 +263,6 @@ class Refiner:
             self._cache.move_to_end(key)
             return self._cache[key], 0.0
         p = self.p
-        from .problems import per_objective
         tr = build_transcription(p.model, mesh, per_objective(p.model, p.s),
                                  ipopt_options=p.s.ipopt_options(True, warm=self.r.warm_duals),
                                  derivatives=p.s.derivatives, codegen=p.s.codegen, log=self.log)
@@ -283,7 +285,6 @@ class Refiner:
         """Refine the level-0 solve ``rec0`` (a SolveRecord on the study mesh, multipliers ``lam0``,
         ``cpu0`` CPU seconds) of OP_per(eps). Never raises: a failed level ends the refinement
         and is recorded; the last successful level's solve is kept."""
-        from .problems import _record
         p, r = self.p, self.r
         out = Refinement(record=rec0, mesh=p.mesh)
         out.levels.append(_level(0, float(np.max(p.mesh.steps)), p.mesh.n, rec0, float(cpu0),
@@ -300,7 +301,7 @@ class Refiner:
             lbx, ubx = self.bounds(tr, eps_rad)
             try:
                 sol = tr.solve(np.clip(tr.pack(X0, U0), lbx, ubx), lbx, ubx, lam_x0=lx, lam_g0=lg)
-                rec = _record(tr, sol, lbx, ubx, p.s.touchdown_threshold, attempts)
+                rec = make_record(tr, sol, lbx, ubx, p.s.touchdown_threshold, attempts)
             except Exception as exc:  # recorded as a failed level, never raised
                 attempts.append(f"level{j}:exception:{type(exc).__name__}: {exc}")
                 return None, build
@@ -361,9 +362,8 @@ def refine_reference(model, data, ref, r: RefinementSettings, log: Log = print) 
     (in the air) and T (after the landing), outside any impact window, so the whole reference
     must converge; with ``impact`` only the window around the level-0 touchdown, as for OP_per.
     The compared cost is OP_ref's whole objective (J1 + J2). ``ref`` is the solved
-    :class:`~skiacl.ocp.problems.ReferenceSolution` on the study mesh (level 0). Never raises: a
+    :class:`~skiacl.ocp.tracking.ReferenceSolution` on the study mesh (level 0). Never raises: a
     failed level ends the refinement and is recorded."""
-    from .problems import solve_reference
     rec0 = ref.record
     out = Refinement(record=rec0, mesh=ref.mesh)
     out.levels.append(_level(0, float(np.max(ref.mesh.steps)), ref.mesh.n, rec0, math.nan,

@@ -1,12 +1,15 @@
 """Settings of the optimal-control problems OP_ref and OP_per (the study config's ``ocp`` section).
 
-Defaults and their reasoning are documented in config/config.yaml and docs; this module only
-holds them as typed values.
+The defaults are the schema's (config/schema/config.schema.yaml, where their reasoning is
+documented); this module holds them as typed values, plus the IPOPT options the config's are merged over.
 """
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
+
+from ..config import STUDY_SCHEMA_FILE, section_defaults
 
 # settings that change how OP_per(eps) is solved but not the problem OP_per(0) (nor its solution)
 SOLVE_PATH_ONLY = ("per_guess", "warm_start_from", "homotopy_steps", "ipopt_warm", "extra_starts", "continuation")
@@ -15,43 +18,29 @@ POSTURE = ("trunk", "hip_r", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l")
 TRACKED = ("hip_x", "hip_y") + POSTURE
 
 
-def _default_sigma() -> dict:
-    return {"hip_x": 0.02, "hip_y": 0.02, "trunk": 2.0, "hip": 2.0, "knee": 2.0, "ankle": 2.0}
+#: The ``ocp`` section's defaults as config/schema/config.schema.yaml fills them in (read once).
+SCHEMA_DEFAULTS = section_defaults(STUDY_SCHEMA_FILE, "ocp")
+
+#: IPOPT options that ``ocp.ipopt`` is merged over. mu_init 1e-3 instead of IPOPT's 0.1: the
+#: initial guess is close to feasible, and a large initial barrier pushes it away.
+IPOPT_BASE = {"tol": 1e-6, "constr_viol_tol": 1e-6, "acceptable_tol": 1e-4, "max_iter": 3000, "mu_init": 1e-3,
+              "linear_solver": "mumps", "mumps_permuting_scaling": 0, "mumps_pivot_order": 2, "print_level": 0}
+
+#: IPOPT options that ``ocp.ipopt_warm`` is merged over, used when OP_per(eps) starts from the
+#: solved OP_per(0) with its multipliers: start on a small barrier and keep the warm start's
+#: primal and dual values where they are.
+IPOPT_WARM_BASE = {"warm_start_init_point": "yes", "mu_init": 1e-4, "warm_start_bound_push": 1e-6,
+                   "warm_start_bound_frac": 1e-6, "warm_start_slack_bound_push": 1e-6,
+                   "warm_start_slack_bound_frac": 1e-6, "warm_start_mult_bound_push": 1e-6}
 
 
-def _default_ipopt() -> dict:
-    # mu_init 1e-3 instead of IPOPT's 0.1: measured on OP_ref over the impact window, 265 instead
-    # of 760 iterations (the guess is close to feasible; a large initial barrier pushes it away).
-    return {"tol": 1e-6, "constr_viol_tol": 1e-6, "acceptable_tol": 1e-4, "max_iter": 3000, "mu_init": 1e-3,
-            "linear_solver": "mumps", "mumps_permuting_scaling": 0, "mumps_pivot_order": 2,
-            "print_level": 0}
-
-
-def _default_ipopt_warm() -> dict:
-    # Used when OP_per(eps) starts from the solved OP_per(0) with its multipliers: start on a
-    # small barrier and keep the warm start's primal and dual values where they are.
-    return {"warm_start_init_point": "yes", "mu_init": 1e-4, "warm_start_bound_push": 1e-6,
-            "warm_start_bound_frac": 1e-6, "warm_start_slack_bound_push": 1e-6,
-            "warm_start_slack_bound_frac": 1e-6, "warm_start_mult_bound_push": 1e-6}
-
-
-def _default_continuation() -> dict:
-    # OP_per(eps) followed from OP_per(0) along s*eps (skiacl.ocp.continuation): enabled, the first
-    # step (1: one predicted step), halving on failure down to min_step, at most max_steps corrector
-    # solves, the step doubled again after a success (grow), and the corrector's IPOPT options
-    # merged over OP_per's warm-start options. Measured on the paper config (docs/performance.md,
-    # landings 0-5): a small corrector barrier (mu_init 1e-6, at most 300 iterations, steps halved
-    # down to 1/8) reached s = 1 on 1 of 6 at 3.2x today's CPU; the warm-start options with one
-    # full step first on 6 of 6 at 2.1x; with two steps of 1/2 on 6 of 6 at 1.95x, with a lower J2
-    # than today's path on 4 of the 6. Hence these defaults: two half steps, halved once at most.
-    return {"enabled": False, "initial_step": 0.5, "min_step": 0.25, "max_steps": 4, "grow": False,
-            "ipopt": {}}
-
-
-def _default_codegen() -> dict:
-    # -O1: gcc needs 31 s for the 4.8 MB of C of one interval's derivatives (measured); the
-    # compiled Hessian evaluates 8.7x faster than CasADi's SX virtual machine at N = 48.
-    return {"cache_dir": None, "compiler": "gcc", "flags": ["-O1"]}
+def _schema(key: str, base: Mapping[str, Any] | None = None) -> Any:
+    """The dataclass field of ``ocp.<key>`` with the schema's default (merged over ``base``);
+    mutable defaults are copied for each instance."""
+    value = SCHEMA_DEFAULTS[key] if base is None else {**base, **SCHEMA_DEFAULTS[key]}
+    if isinstance(value, (dict, list)):
+        return field(default_factory=lambda: copy.deepcopy(value))
+    return field(default=value)
 
 
 @dataclass
@@ -61,36 +50,36 @@ class OcpSettings:
     Units: seconds, metres, degrees (sigma for angles), newtons.
     """
 
-    mesh_step: float = 0.01
-    mesh_fine_step: float | None = None
-    mesh_fine_window: tuple = (0.03, 0.1)
-    reference_after_touchdown: float = 0.4
-    reference_before_touchdown: float | None = None
-    sigma: dict = field(default_factory=_default_sigma)
-    w_mus: float = 1.0
-    touchdown_threshold: float = 10.0
-    t1_before_touchdown: float = 0.1
-    t1_alignment: str = "mesh"
-    t1_alignment_tolerance: float = 0.001
-    fix_velocities_at_t1: bool = True
-    fix_ski_shape_at_t1: bool = True
-    fix_muscle_states_at_t1: bool = False
-    match_muscle_states_at_t1: bool = True
-    homotopy_steps: int = 2
-    per_guess: str = "kinematic"
-    warm_start_from: str = "op_per_0"
-    guess_cutoff_hz: float = 8.0
-    straight_skis_at_start: bool = True
-    reference_initial_velocity: str = "state"
-    reference_muscle_steady_start: bool = True
-    ipopt: dict = field(default_factory=_default_ipopt)
-    ipopt_per: dict = field(default_factory=dict)
-    ipopt_warm: dict = field(default_factory=_default_ipopt_warm)
-    derivatives: str = "compiled"
-    extra_starts: list = field(default_factory=list)
-    continuation: dict = field(default_factory=_default_continuation)
-    codegen: dict = field(default_factory=_default_codegen)
-    refinement: dict = field(default_factory=dict)  # skiacl.ocp.refine.RefinementSettings
+    mesh_step: float = _schema("mesh_step")
+    mesh_fine_step: float | None = _schema("mesh_fine_step")
+    mesh_fine_window: list = _schema("mesh_fine_window")
+    reference_after_touchdown: float = _schema("reference_after_touchdown")
+    reference_before_touchdown: float | None = _schema("reference_before_touchdown")
+    sigma: dict = _schema("sigma")
+    w_mus: float = _schema("w_mus")
+    touchdown_threshold: float = _schema("touchdown_threshold")
+    t1_before_touchdown: float = _schema("t1_before_touchdown")
+    t1_alignment: str = _schema("t1_alignment")
+    t1_alignment_tolerance: float = _schema("t1_alignment_tolerance")
+    fix_velocities_at_t1: bool = _schema("fix_velocities_at_t1")
+    fix_ski_shape_at_t1: bool = _schema("fix_ski_shape_at_t1")
+    fix_muscle_states_at_t1: bool = _schema("fix_muscle_states_at_t1")
+    match_muscle_states_at_t1: bool = _schema("match_muscle_states_at_t1")
+    homotopy_steps: int = _schema("homotopy_steps")
+    per_guess: str = _schema("per_guess")
+    warm_start_from: str = _schema("warm_start_from")
+    guess_cutoff_hz: float = _schema("guess_cutoff_hz")
+    straight_skis_at_start: bool = True  # not a config key: OP_ref's skis start straight
+    reference_initial_velocity: str = _schema("reference_initial_velocity")
+    reference_muscle_steady_start: bool = _schema("reference_muscle_steady_start")
+    ipopt: dict = _schema("ipopt", IPOPT_BASE)
+    ipopt_per: dict = _schema("ipopt_per")
+    ipopt_warm: dict = _schema("ipopt_warm", IPOPT_WARM_BASE)
+    derivatives: str = _schema("derivatives")
+    extra_starts: list = _schema("extra_starts")
+    continuation: dict = _schema("continuation")
+    codegen: dict = _schema("codegen")
+    refinement: dict = _schema("refinement")  # skiacl.ocp.refine.RefinementSettings
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any] | None) -> "OcpSettings":

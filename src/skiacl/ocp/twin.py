@@ -20,14 +20,21 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
+from ..config import config_hash, load_study_config
+from ..data import load_recording
+from ..data.writer import write_recording
 from ..model import SkierModel
+from .analysis import Analysis, coordinate_of
 from .collocation import Mesh
-from .problems import (Analysis, PerturbedProblem, ReferenceSolution, SolveRecord, TrackingData,
-                       _replace, analyse, ballistic_hip_velocity, coordinate_of, guess_from_data)
+from .guesses import guess_from_data
+from .perturbed import PerturbedProblem
+from .records import SolveRecord, replace_settings
 from .settings import POSTURE, TRACKED, OcpSettings
+from .tracking import ReferenceSolution, TrackingData, ballistic_hip_velocity
 
 GENERATOR = "skiacl.ocp.twin"
 GENERATOR_VERSION = "1"
@@ -65,9 +72,9 @@ def generate_truth(model: SkierModel, data: TrackingData, s: OcpSettings, t_star
                    log=print) -> TwinTruth:
     """Solve the generating landing on [t_start, t_end] (see the module docstring). Raises if it
     does not converge (a twin recording needs a true solution)."""
-    gen = _replace(s, warm_start_from="reference", fix_velocities_at_t1=True, fix_ski_shape_at_t1=True,
-                   fix_muscle_states_at_t1=False, extra_starts=[],
-                   continuation=dict(s.continuation, enabled=False) if hasattr(s, "continuation") else {})
+    gen = replace_settings(s, warm_start_from="reference", fix_velocities_at_t1=True, fix_ski_shape_at_t1=True,
+                           fix_muscle_states_at_t1=False, extra_starts=[],
+                           continuation=dict(s.continuation, enabled=False) if hasattr(s, "continuation") else {})
     ref = _pseudo_reference(model, data, gen, t_start, t_end)
     prob = PerturbedProblem(model, ref, gen, log=log)
     res = prob.solve(np.zeros(len(POSTURE)), index=-1, log=log)
@@ -113,7 +120,6 @@ def twin_frame(model: SkierModel, truth: TwinTruth, rate_hz: float, noise_deg: f
 
 def model_hash(model: SkierModel) -> str:
     """sha256 of the model parameters a twin recording was generated with (to detect a stale file)."""
-    from ..config import config_hash
     return config_hash(model.params)
 
 
@@ -146,8 +152,6 @@ def write_twin(path, model: SkierModel, truth: TwinTruth, source_recording: str,
                rate_hz: float = 200.0, noise_deg: float = 1.0, noise_m: float = 0.01, seed: int = 20190101):
     """Write the noisy twin recording (CSV + side-car) and the noise-free truth beside it
     (``<stem>_truth.csv``, same columns) atomically; returns the paths."""
-    from ..data.recording import write_recording
-    from pathlib import Path
     noisy, clean = twin_frame(model, truth, rate_hz, noise_deg, noise_m, seed)
     meta = twin_metadata(model, truth, source_recording, t_start, rate_hz, noise_deg, noise_m, seed)
     path = Path(path)
@@ -162,8 +166,6 @@ def write_twin(path, model: SkierModel, truth: TwinTruth, source_recording: str,
 def main(argv=None) -> int:
     """CLI: python -m skiacl.ocp.twin --out data/recordings/twin_landing.csv [--config ...]."""
     import argparse
-    from ..data import load_recording
-    from ..studyconfig import load_study_config
     ap = argparse.ArgumentParser(description="generate the SYNTHETIC (model-generated) twin-experiment recording")
     ap.add_argument("--out", required=True)
     ap.add_argument("--config", default=None, help="study config whose recording gives the flight state")

@@ -1,5 +1,5 @@
 """The Monte Carlo study around the solver: perturbations, result storage, classification,
-statistics and the paper's figures.
+statistics, the audit and the certification's figures, export.
 
 Submodules (imported explicitly, so that e.g. reading results does not import matplotlib):
 
@@ -11,7 +11,9 @@ Submodules (imported explicitly, so that e.g. reading results does not import ma
 - :mod:`.stats` — posture variables at initial ground contact, Table 1 (Mann–Whitney U) and
   Table 2 (Spearman), and their CSV / Markdown / LaTeX writers;
 - :mod:`.posture` — stick-figure points of the model at a given posture (for Figure 3c/d);
-- :mod:`.figures` — Figures 1-3, the reference landing's ACL forces and sensitivity sweeps.
+- :mod:`.audit`, :mod:`.certify` — the audit's sample and the audit's and certification's figures
+  for ``summary.json`` (their entries in ``attempts``: :mod:`.attempts`);
+- :mod:`.export` — solved landings as OpenSim ``.sto`` / ``.mot`` files.
 
-Nothing here runs the optimal-control solver.
+The figures are in :mod:`skiacl.figures`. Nothing here runs the optimal-control solver.
 """

@@ -1,4 +1,4 @@
-"""The classification-stability audit's sample and its summary (the solves: skiacl.ocp.audit).
+"""The classification-stability audit's sample and its summary (the solves: skiacl.ocp.multistart).
 
 Sample: landing i draws u_i ~ U(0, 1) from its own stream ``SeedSequence(seed, spawn_key=(i, 1))``
 (the perturbation of landing i uses ``spawn_key=(i,)``, so the two never share numbers); the
@@ -14,18 +14,15 @@ not the lowest J2, and by how much (relative excess of J2).
 from __future__ import annotations
 
 import math
-import re
 from typing import Mapping, Sequence
 
 import numpy as np
 
-from ..ocp.audit import SAME_J2  # two J2 closer than this (relative) are one optimum
+from ..ocp.multistart import SAME_J2  # two J2 closer than this (relative) are one optimum
+from .attempts import solution_entries
+from .classify import OK_STATUS, clopper_pearson
 
 __all__ = ["audit_sample", "parse_audit", "audit_records", "audit_summary"]
-
-_ENTRY = re.compile(r"^audit_(?P<start>[a-z_]+):(?P<status>[a-z]+):J2=(?P<j2>[^:]+):acl=(?P<r>[^/]+)/(?P<l>[^:]+)"
-                    r":it=(?P<it>-?\d+)$")
-OK = ("converged", "acceptable")
 
 
 def audit_sample(seed: int, n: int, fraction: float, min_landings: int) -> list[int]:
@@ -46,32 +43,26 @@ def audit_sample(seed: int, n: int, fraction: float, min_landings: int) -> list[
 def parse_audit(attempts: str) -> list[dict]:
     """The audit entries of one landing's ``attempts`` (joined with ";") as dicts: start, status,
     J2, peak ACL right and left (N), iterations."""
-    out = []
-    for a in str(attempts).split(";"):
-        m = _ENTRY.match(a)
-        if m:
-            out.append({"start": m["start"], "status": m["status"], "j2": float(m["j2"]),
-                        "peak_acl_r": float(m["r"]), "peak_acl_l": float(m["l"]), "iterations": int(m["it"])})
-    return out
+    return [{"start": start, **sol} for start, sol in solution_entries(attempts, "audit")]
 
 
-def audit_records(df, threshold: float) -> list[dict]:
+def audit_records(df, acl_threshold_n: float) -> list[dict]:
     """Per audited landing (rows of the landing table with audit entries): the branch solution
     (the landing's own: status, J2, peaks, class) and each start's, with its class at
-    ``threshold`` (N; None when the start failed)."""
+    ``acl_threshold_n`` (N; None when the start failed)."""
     rows = []
     for _, r in df.iterrows():
         starts = parse_audit(r["attempts"])
         if not starts:
             continue
         for st in starts:
-            st["injury_prone"] = (bool(max(st["peak_acl_r"], st["peak_acl_l"]) > threshold)
-                                  if st["status"] in OK else None)
-        ok = str(r["status"]) in OK
+            st["injury_prone"] = (bool(max(st["peak_acl_r"], st["peak_acl_l"]) > acl_threshold_n)
+                                  if st["status"] in OK_STATUS else None)
+        ok = str(r["status"]) in OK_STATUS
         branch = {"start": "branch", "status": str(r["status"]), "j2": float(r["objective"]),
                   "peak_acl_r": float(r["peak_acl_r"]), "peak_acl_l": float(r["peak_acl_l"]),
                   "iterations": int(r["iterations"]),
-                  "injury_prone": bool(max(r["peak_acl_r"], r["peak_acl_l"]) > threshold) if ok else None}
+                  "injury_prone": bool(max(r["peak_acl_r"], r["peak_acl_l"]) > acl_threshold_n) if ok else None}
         rows.append({"index": int(r["index"]), "branch": branch, "starts": starts})
     return rows
 
@@ -79,13 +70,12 @@ def audit_records(df, threshold: float) -> list[dict]:
 def audit_summary(records: Sequence[Mapping], confidence: float = 0.95) -> dict:
     """The audit's figures for ``summary.json`` (see the module docstring). Landings whose branch
     solution failed are counted (``audit_n_branch_failed``) but not compared."""
-    from .classify import clopper_pearson
     compared, differs, beaten, excess, differing = 0, 0, 0, [], []
     for rec in records:
         b = rec["branch"]
-        if b["status"] not in OK:
+        if b["status"] not in OK_STATUS:
             continue
-        cands = [b] + [s for s in rec["starts"] if s["status"] in OK]
+        cands = [b] + [s for s in rec["starts"] if s["status"] in OK_STATUS]
         best = min(cands, key=lambda c: c["j2"])
         compared += 1
         if best is not b and best["j2"] < b["j2"] * (1.0 - SAME_J2):

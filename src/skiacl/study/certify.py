@@ -9,32 +9,25 @@ landings whose class certification changed.
 """
 from __future__ import annotations
 
-import re
 from typing import Sequence
 
 import numpy as np
 import pandas as pd
 
+from .attempts import solution_entries
 from .classify import classify, numerical_bounds, summary
 
 __all__ = ["parse_certify", "before_table", "certify_summary"]
-
-_ENTRY = re.compile(r"^certify_(?P<name>[a-z_]+):(?P<status>[a-z]+):J2=(?P<j2>[^:]+):acl=(?P<r>[^/]+)/(?P<l>[^:]+)"
-                    r":err=(?P<er>[^/]+)/(?P<el>[^:]+):it=(?P<it>-?\d+)$")
 
 
 def parse_certify(attempts: str) -> tuple[dict, str | None]:
     """(name -> solution, the reported name) from one landing's ``attempts`` (joined with ";");
     each solution has status, j2, peak_acl_r, peak_acl_l, peak_error_r, peak_error_l (N) and
     iterations. ({}, None) for a landing that was not certified."""
-    sols, chosen = {}, None
+    sols = dict(solution_entries(attempts, "certify"))
+    chosen = None
     for a in str(attempts).split(";"):
-        m = _ENTRY.match(a)
-        if m:
-            sols[m["name"]] = {"status": m["status"], "j2": float(m["j2"]), "peak_acl_r": float(m["r"]),
-                               "peak_acl_l": float(m["l"]), "peak_error_r": float(m["er"]),
-                               "peak_error_l": float(m["el"]), "iterations": int(m["it"])}
-        elif a.startswith("certified:"):
+        if a.startswith("certified:"):
             chosen = a.split(":", 1)[1]
     return sols, chosen
 
@@ -59,7 +52,7 @@ def before_table(df: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def certify_summary(df: pd.DataFrame, threshold: float, confidence: float = 0.95,
+def certify_summary(df: pd.DataFrame, acl_threshold_n: float, confidence: float = 0.95,
                     also_uncertain: Sequence[int] = ()) -> dict:
     """The certification fields of ``summary.json``: counts and indices of the certified
     landings, those whose reported solution and whose class it changed, the ties, and the
@@ -68,7 +61,7 @@ def certify_summary(df: pd.DataFrame, threshold: float, confidence: float = 0.95
     cert = df["certified"].to_numpy(bool) if "certified" in df else np.zeros(len(df), bool)
     idx = [int(i) for i in df.loc[cert, "index"]]
     before = before_table(df)
-    cb, ca = classify(before, threshold), classify(df, threshold)
+    cb, ca = classify(before, acl_threshold_n), classify(df, acl_threshold_n)
     changed_sol, changed_cls = [], []
     for j in df.index[cert]:
         _, chosen = parse_certify(df.at[j, "attempts"])
@@ -77,7 +70,7 @@ def certify_summary(df: pd.DataFrame, threshold: float, confidence: float = 0.95
         if bool(cb.at[j, "injury_prone"]) != bool(ca.at[j, "injury_prone"]) or \
                 bool(cb.at[j, "included"]) != bool(ca.at[j, "included"]):
             changed_cls.append(int(df.at[j, "index"]))
-    sb = summary(before, threshold, confidence)
+    sb = summary(before, acl_threshold_n, confidence)
     nb = numerical_bounds(cb, also_uncertain, confidence)
     ties = [int(i) for i in df.loc[df["certify_tie"].to_numpy(bool), "index"]] if "certify_tie" in df else []
     return {"n_certified": len(idx), "certified_indices": idx,

@@ -17,7 +17,7 @@ __all__ = ["OK_STATUS", "classify", "clopper_pearson", "numerical_bounds", "summ
 OK_STATUS = ("converged", "acceptable")
 
 
-def classify(df: pd.DataFrame, threshold: float = 2000.0) -> pd.DataFrame:
+def classify(df: pd.DataFrame, acl_threshold_n: float = 2000.0) -> pd.DataFrame:
     """A copy of ``df`` (one row per landing, as from :func:`skiacl.study.store.read_landings`)
     with the columns
 
@@ -25,7 +25,7 @@ def classify(df: pd.DataFrame, threshold: float = 2000.0) -> pd.DataFrame:
     - ``peak_acl_max`` (N): the larger of ``peak_acl_r`` and ``peak_acl_l`` (NaN if not included);
     - ``peak_leg`` (``"r"``/``"l"``, ``None`` if not included): the leg with the larger peak, ``"r"``
       on an exact tie;
-    - ``injury_prone`` (bool): included and ``peak_acl_max > threshold`` (N); False for excluded
+    - ``injury_prone`` (bool): included and ``peak_acl_max > acl_threshold_n`` (N); False for excluded
       rows, so always filter by ``included`` before counting;
     - ``peak_acl_error`` (N): the numerical error estimate of ``peak_acl_max`` (its last change
       between mesh levels, ``ocp.refinement``; NaN without one);
@@ -37,9 +37,9 @@ def classify(df: pd.DataFrame, threshold: float = 2000.0) -> pd.DataFrame:
     Raises ``ValueError`` if an included landing has a non-finite peak (that would be a bug
     upstream, not a result).
     """
-    threshold = float(threshold)
-    if not np.isfinite(threshold):
-        raise ValueError(f"threshold must be a finite force in N, got {threshold}")
+    acl_threshold_n = float(acl_threshold_n)
+    if not np.isfinite(acl_threshold_n):
+        raise ValueError(f"threshold must be a finite force in N, got {acl_threshold_n}")
     out = df.copy()
     included = out["status"].isin(OK_STATUS).to_numpy()
     r = out["peak_acl_r"].to_numpy(float)
@@ -52,14 +52,14 @@ def classify(df: pd.DataFrame, threshold: float = 2000.0) -> pd.DataFrame:
     out["included"] = included
     out["peak_acl_max"] = peak
     out["peak_leg"] = pd.Series(np.where(included, np.where(r >= l, "r", "l"), None), index=out.index, dtype=object)
-    out["injury_prone"] = included & (np.nan_to_num(peak, nan=-np.inf) > threshold)
+    out["injury_prone"] = included & (np.nan_to_num(peak, nan=-np.inf) > acl_threshold_n)
     # numerical error bars (ocp.refinement): each knee's peak +- its last change between mesh levels
     refined = "mesh_levels" in out and bool((out["mesh_levels"].to_numpy() > 0).any())
     if "peak_error_r" in out:
         er, el = out["peak_error_r"].to_numpy(float), out["peak_error_l"].to_numpy(float)
         lo, hi = np.maximum(r - er, l - el), np.maximum(r + er, l + el)
         known = np.isfinite(er) & np.isfinite(el)
-        flip = known & (lo <= threshold) & (hi > threshold)
+        flip = known & (lo <= acl_threshold_n) & (hi > acl_threshold_n)
         out["peak_acl_error"] = np.where(included & known, np.where(r >= l, er, el), np.nan)
     else:
         known = flip = np.zeros(len(out), bool)
@@ -107,19 +107,19 @@ def clopper_pearson(k: int, n: int, confidence: float = 0.95) -> tuple[float, fl
     return int(k) / int(n), float(ci.low), float(ci.high)
 
 
-def summary(df: pd.DataFrame, threshold: float = 2000.0, confidence: float = 0.95) -> dict:
+def summary(df: pd.DataFrame, acl_threshold_n: float = 2000.0, confidence: float = 0.95) -> dict:
     """Counts of a study and the injury-prone fraction with its exact (Clopper–Pearson) interval.
 
     Keys: n_total, n_converged, n_acceptable, n_failed (every status other than converged or
     acceptable), n_included, n_injury_prone, n_injury_prone_r / _l (by leg with the peak),
     fraction (= n_injury_prone / n_included; NaN if none included), ci_low, ci_high (from
     ``scipy.stats.binomtest(k, n).proportion_ci(confidence, method="exact")``), threshold (N),
-    confidence, ci_method. ``df`` is classified here (with ``threshold``) — an earlier
+    confidence, ci_method. ``df`` is classified here (with ``acl_threshold_n``) — an earlier
     classification is recomputed so that the counts always match the threshold given.
     """
     if not 0.0 < float(confidence) < 1.0:
         raise ValueError(f"confidence must lie in (0, 1), got {confidence}")
-    c = classify(df, threshold)
+    c = classify(df, acl_threshold_n)
     status = c["status"]
     n_inc = int(c["included"].sum())
     ip = c["included"] & c["injury_prone"]
@@ -130,12 +130,12 @@ def summary(df: pd.DataFrame, threshold: float = 2000.0, confidence: float = 0.9
             "n_included": n_inc, "n_injury_prone": k,
             "n_injury_prone_r": int((ip & (c["peak_leg"] == "r")).sum()),
             "n_injury_prone_l": int((ip & (c["peak_leg"] == "l")).sum()),
-            "fraction": frac, "ci_low": lo, "ci_high": hi, "threshold": float(threshold),
+            "fraction": frac, "ci_low": lo, "ci_high": hi, "threshold": float(acl_threshold_n),
             "confidence": float(confidence), "ci_method": "Clopper-Pearson (exact)"}
 
 
 def sweep_table(summaries: Mapping[str, Mapping]) -> pd.DataFrame:
     """One row per sweep variant (``variant`` column, in the mapping's order) from
-    :func:`summary` dictionaries; the input of :func:`skiacl.study.figures.fig_sweep`."""
+    :func:`summary` dictionaries; the input of :func:`skiacl.figures.study.fig_sweep`."""
     rows = [{"variant": str(name), **dict(s)} for name, s in summaries.items()]
     return pd.DataFrame(rows)

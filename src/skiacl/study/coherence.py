@@ -16,7 +16,8 @@ from typing import Mapping
 import numpy as np
 
 from ..model.acl import SHEAR_TERMS, peak_breakdown, trajectory_terms
-from ..ocp.problems import analyse, landing_height
+from ..ocp.analysis import analyse, coordinate_of, landing_height
+from ..ocp.collocation import Mesh
 from ..ocp.settings import POSTURE, TRACKED
 
 #: Activation above which a muscle counts as saturated (the solver cannot ask it for more force).
@@ -42,10 +43,9 @@ def saturated_muscles(model, t: np.ndarray, X: np.ndarray, t_from: float, t_to: 
     return {name: float(v) for name, v in zip(model.muscle_names, amax) if v >= level}
 
 
-def landing_summary(model, t: np.ndarray, X: np.ndarray, threshold: float, touchdown_threshold: float,
+def landing_summary(model, t: np.ndarray, X: np.ndarray, acl_threshold_n: float, touchdown_threshold: float,
                     w_mus: float = 1.0) -> dict:
     """Everything the coherence section reports about one solved landing (t: node times, s)."""
-    from ..ocp.collocation import Mesh
     mesh = Mesh(float(t[0]), np.diff(t))
     an = analyse(model, mesh, X, touchdown_threshold)
     td = an.touchdown
@@ -67,7 +67,7 @@ def landing_summary(model, t: np.ndarray, X: np.ndarray, threshold: float, touch
     return {"touchdown_s": float(td), **landing_height(model, X, t, td),
             "igc_posture_deg": {k: float(v) for k, v in an.igc_posture.items()},
             "peaks": peaks, "peak_acl_max_n": float(worst),
-            "injury_prone": bool(np.isfinite(worst) and worst > threshold),
+            "injury_prone": bool(np.isfinite(worst) and worst > acl_threshold_n),
             "j2": mean_squared_activation(model, t, X, w_mus),
             "saturated_muscles": saturated_muscles(model, t, X, td if np.isfinite(td) else t[0], end)}
 
@@ -75,7 +75,6 @@ def landing_summary(model, t: np.ndarray, X: np.ndarray, threshold: float, touch
 def flight_tracking(t: np.ndarray, X: np.ndarray, model, data, sigma: Mapping[str, float]) -> dict:
     """OP_ref's RMS tracking error over the recorded flight phase [t0, recorded touchdown], per
     tracked coordinate, in its own unit (m, deg) and in units of its sigma."""
-    from ..ocp.problems import coordinate_of
     sel = t <= data.touchdown_estimate + 1e-9
     out = {}
     for name in TRACKED:
@@ -88,16 +87,16 @@ def flight_tracking(t: np.ndarray, X: np.ndarray, model, data, sigma: Mapping[st
     return out
 
 
-def coherence(model, ref, threshold: float, recording_landing_height: float | None = None) -> dict:
+def coherence(model, ref, acl_threshold_n: float, recording_landing_height: float | None = None) -> dict:
     """OP_ref and OP_per(0) side by side (see the module docstring); ``ref`` is a
     :class:`skiacl.ocp.ReferenceSolution` with its ``base`` (OP_per(0)) when it was solved."""
     s = ref.settings
     rec = ref.final  # the reported OP_ref solve (the last refinement level's when refined)
-    out = {"threshold_n": float(threshold),
+    out = {"threshold_n": float(acl_threshold_n),
            "recording": {"touchdown_s": float(ref.data.touchdown_estimate),
                          "landing_height_m": recording_landing_height,
                          "synthetic": bool(ref.data.meta.get("synthetic", True))}}
-    r = landing_summary(model, rec.t, rec.X, threshold, s.touchdown_threshold, s.w_mus)
+    r = landing_summary(model, rec.t, rec.X, acl_threshold_n, s.touchdown_threshold, s.w_mus)
     steps = np.diff(rec.t)
     i_td = int(np.clip(np.searchsorted(rec.t, ref.data.touchdown_estimate) - 1, 0, steps.size - 1))
     r["touchdown_error_s"] = float(r["touchdown_s"] - ref.data.touchdown_estimate)
@@ -115,9 +114,8 @@ def coherence(model, ref, threshold: float, recording_landing_height: float | No
     k1 = ref.k1
     tb = ref.mesh.nodes[k1:]  # OP_per(0) lives on the study mesh, from the study states' t1
     X_study = ref.study_states()[0]
-    b = landing_summary(model, tb, ref.base.X, threshold, s.touchdown_threshold, s.w_mus)
+    b = landing_summary(model, tb, ref.base.X, acl_threshold_n, s.touchdown_threshold, s.w_mus)
     out["op_per_0"] = b
-    from ..ocp.problems import coordinate_of
     diff = {}
     for name in TRACKED:
         i = coordinate_of(model, name)

@@ -46,12 +46,16 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from .. import __version__
 from ..data.opensim import PRESETS, hip_offset_for, preset_table, read_table, write_table
 from ..fileio import sha256_file, write_json_atomic
+from ..model import SkierModel
+from ..ocp.io import load_reference
+from .store import read_landings, read_trajectory
 
 __all__ = ["Trajectory", "state_paths", "control_paths", "ACL_PATHS", "trajectory_columns",
            "load_trajectory", "write_sto", "write_mot", "read_sto", "export_trajectory",
-           "export_medoids"]
+           "export_medoids", "config_of", "model_of"]
 
 ACL_PATHS = ("/forceset/acl_r|force", "/forceset/acl_l|force")
 _SLOPE_JOINT = {"hip_x": "skiacl_slope", "hip_y": "skiacl_slope", "trunk": "skiacl_slope"}
@@ -118,8 +122,9 @@ def trajectory_columns(traj: Trajectory, coordinate_names: Sequence[str],
     return cols
 
 
-def _config_of(path: str | os.PathLike) -> dict:
-    """The ``config`` root attribute (JSON) of a reference or landings file."""
+def config_of(path: str | os.PathLike) -> dict:
+    """The ``config`` root attribute (JSON) of a reference or landings file, parsed: a dict with
+    ``config``, ``config_hash`` ("" if absent) and, when the file records it, ``synthetic_recording``."""
     import h5py
     with h5py.File(path, "r") as f:
         raw = f.attrs.get("config")
@@ -139,15 +144,13 @@ def load_trajectory(kind: str, *, reference: str | os.PathLike | None = None,
     """The reference (``kind="reference"``), OP_per(0) (``"op_per_0"``, ACL forces computed with
     ``model``) or landing ``index`` of a landings store (``"landing"``)."""
     if kind == "landing":
-        from .store import read_trajectory
         if landings is None or index is None:
             raise ValueError("a landing needs the landings file and its index")
         d = read_trajectory(landings, int(index))
         if not np.isfinite(d["X"]).all():
             raise ValueError(f"{landings}: landing {index} failed to solve (status {d['status']}); "
                              "it has no trajectory to export")
-        info = _config_of(landings)
-        from .store import read_landings
+        info = config_of(landings)
         row = read_landings(landings).set_index("index").loc[int(index)]
         meta = {"source": str(landings), "source_sha256": sha256_file(landings), "index": int(index),
                 "status": str(d["status"]), "eps_deg": [float(v) for v in d["eps"]], **info}
@@ -157,9 +160,8 @@ def load_trajectory(kind: str, *, reference: str | os.PathLike | None = None,
         raise ValueError(f"unknown trajectory kind {kind!r}; expected one of {', '.join(KINDS)}")
     if reference is None:
         raise ValueError(f"{kind} needs the reference file")
-    from ..ocp.io import load_reference
     ref = load_reference(reference)
-    info = _config_of(reference)
+    info = config_of(reference)
     meta = {"source": str(reference), "source_sha256": sha256_file(reference), **info}
     if kind == "reference":
         r = ref.final  # the refined solve when OP_ref was refined
@@ -170,20 +172,19 @@ def load_trajectory(kind: str, *, reference: str | os.PathLike | None = None,
         raise ValueError(f"{reference}: holds no OP_per(0) solution ({why})")
     mesh = ref.mesh.sub(ref.k1)
     if model is None:
-        model = _model_of(info["config"])
-    from ..ocp.problems import analyse
-    an = analyse(model, mesh, ref.base.X, float(ref.settings.touchdown_threshold))
+        model = model_of(info["config"])
+    an = ref.base_analysis(model)  # the analysis reference.json reports
     return Trajectory("op_per_0", kind, mesh.nodes, ref.base.X, ref.base.U, an.acl, float(an.touchdown),
                       {**meta, "status": ref.base.status})
 
 
-def _model_of(cfg: Mapping):
-    from ..model import SkierModel
+def model_of(cfg: Mapping):
+    """The skier model of a results file's configuration (``config_of(path)["config"]``): its
+    ``model_parameters`` with its ``model_overrides`` applied."""
     return SkierModel.from_config(cfg["model_parameters"], cfg.get("model_overrides") or {})
 
 
 def _sidecar(traj: Trajectory, model, exported: str, extra: Mapping | None = None) -> dict:
-    from .. import __version__
     p = model.params
     # a flag the source does not carry counts as SYNTHETIC: never present unknown data as measured
     synthetic = bool(traj.meta.get("synthetic_recording", True))
@@ -273,7 +274,7 @@ def export_medoids(out_dir: str | os.PathLike, landings_h5: str | os.PathLike,
     (None: the landings file's, SYNTHETIC if it has none)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    model = _model_of(_config_of(landings_h5)["config"])
+    model = model_of(config_of(landings_h5)["config"])
     index: dict[str, Any] = {"landings": str(landings_h5), "mot_preset": mot_preset, "groups": {}}
     for group, i in medoids.items():
         if i is None:

@@ -1,5 +1,5 @@
 """The medoid landing of each group: the solved landing whose posture at initial ground contact
-(IGC) is nearest the group's median posture (issue 12, item 6; the landings drawn in Fig. 3c/d).
+(IGC) is nearest the group's median posture (the landings drawn in Fig. 3c/d).
 
 The paper draws "the skier at the median values of each group". Medians taken angle by angle do
 not form a posture the model can reach at IGC (the chain of medians does not close onto the snow),

@@ -55,5 +55,5 @@ def points_at_posture(model: Any, angles: Mapping[str, float], peak_leg: str = "
 
 def posture_points_function(model: Any, peak_leg: str = "r") -> Callable[[Mapping[str, float]], np.ndarray]:
     """``angles -> points`` callback: stick-figure points of a posture that is not a solved state
-    (Fig. 3c/d draws solved states instead: :func:`skiacl.pipeline.medoid_panels`)."""
+    (Fig. 3c/d draws solved states instead: :func:`skiacl.jobs.figures.medoid_panels`)."""
     return lambda angles: points_at_posture(model, angles, peak_leg)

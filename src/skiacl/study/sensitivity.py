@@ -6,16 +6,21 @@ enter the optimal-control problem (the ACL force is computed from the solution),
 stored OP_per(0) trajectory is re-evaluated; every other parameter changes the dynamics, so
 OP_per(0) is solved again (from the same OP_ref state at t1, with its warm start), one solve per
 value. The result per parameter: the larger of the two knees' peak ACL forces (N, from IGC on) at
-the low and the high value, beside the baseline; :func:`fig_tornado` draws them.
+the low and the high value, beside the baseline; :func:`skiacl.figures.sensitivity.fig_tornado`
+draws them.
 """
 from __future__ import annotations
 
-import os
+import time
 from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
-from matplotlib.figure import Figure
+
+from ..model import SkierModel
+from ..ocp.analysis import analyse
+from ..ocp.collocation import Mesh
+from ..ocp.perturbed import solve_base
 
 
 @dataclass(frozen=True)
@@ -54,8 +59,6 @@ DEFAULT_SPECS: tuple[ParamSpec, ...] = (
 
 def peak_of(model, t: np.ndarray, X: np.ndarray, touchdown_threshold: float) -> dict:
     """Peak ACL force per knee (N) from IGC on, its time after IGC (s) and the IGC time (s)."""
-    from ..ocp.collocation import Mesh
-    from ..ocp.problems import analyse
     an = analyse(model, Mesh(float(t[0]), np.diff(t)), X, touchdown_threshold)
     return {"r": float(an.peak_acl[0]), "l": float(an.peak_acl[1]), "max": float(np.max(an.peak_acl)),
             "touchdown_s": float(an.touchdown)}
@@ -65,10 +68,6 @@ def run_sensitivity(cfg: Mapping, ref, specs: Sequence[ParamSpec] = DEFAULT_SPEC
                     log: Callable[[str], None] = print) -> dict:
     """Vary each parameter of ``specs`` at its low and high value (see the module docstring).
     ``cfg``: the validated study config; ``ref``: the solved reference with its OP_per(0)."""
-    import time
-
-    from ..model import SkierModel
-    from ..ocp.problems import solve_base
     overrides = dict(cfg["model_overrides"])
     base_model = SkierModel.from_config(cfg["model_parameters"], overrides)
     s = ref.settings
@@ -103,29 +102,3 @@ def run_sensitivity(cfg: Mapping, ref, specs: Sequence[ParamSpec] = DEFAULT_SPEC
     rows.sort(key=lambda r: -r["swing_n"] if np.isfinite(r["swing_n"]) else 0.0)
     return {"baseline": base, "parameters": rows, "mesh_step_s": float(np.max(np.diff(t))),
             "threshold_n": float(cfg["study"]["threshold"])}
-
-
-def fig_tornado(result: Mapping, *, caption_note: str, top: int | None = None,
-                out: str | os.PathLike | None = None) -> Figure:
-    """Tornado chart: per parameter (largest swing on top), the peak ACL force (larger knee, N)
-    at its low and high value against the baseline; dashed: the injury threshold."""
-    from .figures import _finish, _style
-    rows = [r for r in result["parameters"] if np.isfinite(r.get("swing_n", np.nan))][:top]
-    base = result["baseline"]["max"]
-    with _style():
-        fig = Figure(figsize=(7.5, 0.38 * len(rows) + 1.6), layout="constrained")
-        ax = fig.subplots()
-        for i, r in enumerate(reversed(rows)):
-            for label, colour, dy in (("low", "#0072B2", -0.18), ("high", "#D55E00", 0.18)):
-                v = r[label].get("max", np.nan)
-                if np.isfinite(v):
-                    ax.barh(i + dy, v - base, left=base, color=colour, alpha=0.85, height=0.36,
-                            label=f"{label} value" if i == 0 else None)
-                    ax.text(v, i + dy, f" {r[label]['value']} ", va="center", fontsize=6,
-                            ha="left" if v >= base else "right")
-        ax.set_yticks(range(len(rows)), [r["key"] for r in reversed(rows)], fontsize=7)
-        ax.axvline(base, color="k", lw=1.0)
-        ax.axvline(result["threshold_n"], color="k", ls="--", lw=0.8)
-        ax.set_xlabel("peak ACL force of OP_per(0), larger knee (N)")
-        ax.legend(fontsize=7, loc="lower right", frameon=False)
-    return _finish(fig, caption_note, out)

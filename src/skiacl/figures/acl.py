@@ -17,7 +17,9 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..model.acl import SHEAR_TERMS
-from .figures import LEFT, RIGHT, _finish, _style
+from .kit import LEFT, RIGHT, finish, style
+
+__all__ = ["TERM_LABELS", "TERM_COLOURS", "dominant_knee", "fig_acl_decomposition"]
 
 TERM_LABELS = {"pt_shear": "patellar tendon", "gas_shear": "gastrocnemius", "ham_shear": "hamstrings",
                "net_shear": "net joint shear", "slope_shear": "tibial slope x compression"}
@@ -33,12 +35,12 @@ def dominant_knee(series: dict, t_igc: float) -> str:
     return "r" if np.max(series["r"]["acl"][mask]) >= np.max(series["l"]["acl"][mask]) else "l"
 
 
-def fig_acl_decomposition(panels: Sequence[tuple[str, dict, float]], threshold: float, *, caption_note: str,
+def fig_acl_decomposition(panels: Sequence[tuple[str, dict, float]], acl_threshold_n: float, *, caption_note: str,
                           out: str | os.PathLike | None = None) -> Figure:
     """``panels``: (title, :func:`skiacl.model.acl.trajectory_terms` output, IGC time s) per
     landing. Returns the figure (saved with ``out``)."""
     n = len(panels)
-    with _style():
+    with style():
         fig = Figure(figsize=(3.2 * n + 0.6, 7.8), layout="constrained")
         axes = fig.subplots(3, n, sharex="col", squeeze=False)
         for j, (title, s, td) in enumerate(panels):
@@ -51,7 +53,7 @@ def fig_acl_decomposition(panels: Sequence[tuple[str, dict, float]], threshold: 
             total = sum(d[f"contribution_{name}"] for name in SHEAR_TERMS)
             a0.plot(t, total, color="k", lw=0.8, ls=":", label="sum of terms")
             a0.plot(t, d["acl"], color=RIGHT if side == "r" else LEFT, lw=2.0, label="ACL force")
-            a0.axhline(threshold, color="k", ls="--", lw=0.8)
+            a0.axhline(acl_threshold_n, color="k", ls="--", lw=0.8)
             mask = s["t"] >= td if np.isfinite(td) else np.ones_like(t, bool)
             k = int(np.argmax(np.where(mask, d["acl"], -np.inf)))
             a0.plot([t[k]], [d["acl"][k]], "o", color="k", ms=4)
@@ -79,4 +81,4 @@ def fig_acl_decomposition(panels: Sequence[tuple[str, dict, float]], threshold: 
         h0, l0 = axes[0, 0].get_legend_handles_labels()
         h1, l1 = axes[1, 0].get_legend_handles_labels()
         fig.legend(h0 + h1, l0 + l1, loc="lower center", ncol=6, fontsize=7, frameon=False)
-    return _finish(fig, caption_note, out, bottom=0.09)
+    return finish(fig, caption_note, out, bottom=0.09)

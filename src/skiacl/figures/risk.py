@@ -6,6 +6,8 @@
   partial-dependence curve per component with its pointwise interval.
 * :func:`fig_paired`: per sweep variant, each landing's change of its deciding peak ACL force
   against base (N) over base's peak, the class changes marked, the noise floor's range shaded.
+
+Their captions: :func:`skiacl.figures.captions.risk_caption` and :func:`~skiacl.figures.captions.paired_caption`.
 """
 from __future__ import annotations
 
@@ -14,10 +16,13 @@ from typing import Mapping
 
 import numpy as np
 import pandas as pd
+from matplotlib.figure import Figure
 
-from .risk import COMPONENTS, LogisticFit, partial_dependence, probability_map
+from ..study.risk import COMPONENTS, LogisticFit, partial_dependence, probability_map
+from .captions import component_label, format_or_na
+from .kit import LEFT, RIGHT, finish, style
 
-__all__ = ["fit_from_json", "fig_risk", "risk_caption", "fig_paired", "paired_caption"]
+__all__ = ["fit_from_json", "fig_risk", "fig_paired", "UNCERTAIN"]
 
 UNCERTAIN = "#999999"
 
@@ -28,27 +33,16 @@ def fit_from_json(block: Mapping) -> LogisticFit:
                        block["log_likelihood"], block["n"], block["status"] == "fitted")
 
 
-def _f(v, spec: str = ".2f") -> str:
-    return "n/a" if v is None else format(float(v), spec)
-
-
-def _label(c: str) -> str:
-    return c[4:].replace("_r", " (right)").replace("_l", " (left)")
-
-
 def fig_risk(classification: pd.DataFrame, risk: Mapping, *, caption_note: str, out: str | os.PathLike | None = None):
     """The risk figure of one study (``risk`` as written to risk.json)."""
-    from matplotlib.figure import Figure
-
-    from .figures import LEFT, RIGHT, _finish, _style
     blk = risk["all"]
-    with _style():
+    with style():
         fig = Figure(figsize=(10.5, 4.4), constrained_layout=True)
         if blk.get("status") != "fitted":
             ax = fig.add_subplot()
             ax.text(0.5, 0.5, f"risk model not fitted: {blk['status']}", ha="center", va="center")
             ax.set_axis_off()
-            return _finish(fig, caption_note, out)
+            return finish(fig, caption_note, out)
         fit = fit_from_json(blk)
         sd = {c["name"]: c["sd_deg"] for c in blk["components"]}
         i, j = (COMPONENTS.index(c) for c in blk["most_influential"])
@@ -67,8 +61,8 @@ def fig_risk(classification: pd.DataFrame, risk: Mapping, *, caption_note: str, 
             if mask.any():
                 ax.scatter(inc.loc[mask, COMPONENTS[j]], inc.loc[mask, COMPONENTS[i]], s=12, c=col,
                            edgecolors="k", linewidths=0.3, label=lab)
-        ax.set_xlabel(f"ε {_label(COMPONENTS[j])} (deg)")
-        ax.set_ylabel(f"ε {_label(COMPONENTS[i])} (deg)")
+        ax.set_xlabel(f"ε {component_label(COMPONENTS[j])} (deg)")
+        ax.set_ylabel(f"ε {component_label(COMPONENTS[i])} (deg)")
         ax.legend(loc="lower left", fontsize=6, frameon=True)
         for k, c in enumerate(COMPONENTS):
             a = fig.add_subplot(gs[k // 4, 2 + k % 4])
@@ -77,7 +71,8 @@ def fig_risk(classification: pd.DataFrame, risk: Mapping, *, caption_note: str, 
             a.fill_between(x, lo, hi, color=RIGHT, alpha=0.2, lw=0)
             a.plot(x, p, color=RIGHT, lw=1.2)
             row = blk["components"][k]
-            a.set_title(f"{_label(c)}: OR {_f(row['odds_ratio'])}/SD, p {_f(row['lr_pvalue'], '.2g')}", fontsize=7)
+            a.set_title(f"{component_label(c)}: OR {format_or_na(row['odds_ratio'])}/SD, "
+                        f"p {format_or_na(row['lr_pvalue'], '.2g')}", fontsize=7)
             a.set_ylim(0, 1)
             a.set_xlabel("ε (deg)", fontsize=7)
             if k % 4 == 0:
@@ -88,45 +83,12 @@ def fig_risk(classification: pd.DataFrame, risk: Mapping, *, caption_note: str, 
         if cv.get("logistic_auc") is not None:
             a.text(0.0, 0.6, f"cross-validated AUC ({cv['folds']} folds)\nlogistic {cv['logistic_auc']:.2f}\n"
                    f"boosted trees {cv['boosting_auc']:.2f}", fontsize=7, va="center")
-    return _finish(fig, caption_note, out)
-
-
-def risk_caption(risk: Mapping, synthetic: bool) -> str:
-    """Caption of :func:`fig_risk`, with the fit's numbers."""
-    from .figures import _SYNTHETIC
-    blk = risk["all"]
-    text = ("Risk model over the perturbation: a logistic regression of the landing's class on the seven "
-            "perturbation components, each standardised by its SD over the landings. Left: the predicted "
-            "probability of an injury-prone landing over the two most influential components (the others at 0), "
-            "each included landing drawn at its own perturbation. Right: the probability along each component "
-            f"(the others at 0) with its pointwise {100 * risk['confidence']:.0f} % interval (delta method); "
-            "OR: odds ratio per SD, p: likelihood-ratio test of the component.")
-    if "components" in blk:
-        top = ", ".join(f"{_label(c)} OR {_f(r['odds_ratio'])} ({_f(r['or_ci_low'])}-{_f(r['or_ci_high'])})"
-                        for c in blk["most_influential"] for r in blk["components"] if r["name"] == c)
-        text += f" {blk['n']} landings, {blk['n_injury_prone']} injury prone; strongest: {top}."
-        cv = blk.get("cv") or {}
-        if cv.get("logistic_auc") is not None:
-            text += (f" Cross-validated AUC: logistic {cv['logistic_auc']:.2f}, boosted trees "
-                     f"{cv['boosting_auc']:.2f}.")
-        w = risk["without_uncertain"]
-        if risk["n_uncertain"] and "most_influential" in w:
-            text += (f" Without the {risk['n_uncertain']} numerically uncertain landings the strongest "
-                     f"component is {_label(w['most_influential'][0])} (see risk.json).")
-    else:
-        text += f" {blk['n']} landings, {blk['n_injury_prone']} injury prone: {blk.get('status')}."
-    text += (" Sampling uncertainty: the intervals; numerical uncertainty: the uncertain landings, drawn grey and "
-             "fitted without in risk.json. The model describes this musculoskeletal model under this "
-             "perturbation distribution.")
-    return (_SYNTHETIC + text) if synthetic else text
+    return finish(fig, caption_note, out)
 
 
 def fig_paired(paired: Mapping, base_class: pd.DataFrame, *, caption_note: str, out: str | os.PathLike | None = None):
     """One panel per variant: change of the deciding peak (variant - base, N) per landing against
     base's peak; class changes marked; the noise floor's central 95 % of changes shaded."""
-    from matplotlib.figure import Figure
-
-    from .figures import LEFT, RIGHT, _finish, _style
     names = [v for v in paired["variants"] if v != paired.get("noise_floor_variant")] or list(paired["variants"])
     peaks = base_class.set_index("index")["peak_acl_max"]
     thr = float(paired["threshold_base"])
@@ -136,7 +98,7 @@ def fig_paired(paired: Mapping, base_class: pd.DataFrame, *, caption_note: str, 
         d = np.array(list(paired["variants"][nf]["peak_difference_per_landing"].values()), float)
         if d.size:
             band = np.percentile(d, [2.5, 97.5])
-    with _style():
+    with style():
         fig = Figure(figsize=(4.2 * len(names), 3.6), constrained_layout=True)
         for k, v in enumerate(names):
             ax = fig.add_subplot(1, len(names), k + 1)
@@ -161,30 +123,4 @@ def fig_paired(paired: Mapping, base_class: pd.DataFrame, *, caption_note: str, 
             ax.set_xlabel("base deciding peak ACL force (N)")
             ax.set_ylabel("variant - base (N)")
             ax.legend(fontsize=6, frameon=False, loc="best")
-    return _finish(fig, caption_note, out)
-
-
-def paired_caption(paired: Mapping, synthetic: bool) -> str:
-    """Caption of :func:`fig_paired`."""
-    from .figures import _SYNTHETIC
-    text = ("Paired comparison of each sweep variant with base over the same landings (the same perturbation per "
-            "landing): the change of each landing's deciding peak ACL force against base's peak (dashed: the "
-            "threshold), with the landings whose class changed marked; HL: the Hodges-Lehmann shift with its "
-            f"{100 * paired['confidence']:.0f} % interval (sampling uncertainty).")
-    nf = paired.get("noise_floor_variant")
-    if nf:
-        text += (f" Shaded: the central 95 % of the changes of the noise-floor variant ({nf}), which differs from "
-                 "base only in a solver option that must not change the answer: the numerical uncertainty of a "
-                 "paired comparison.")
-    for v, r in paired["variants"].items():
-        fd = r["fraction_difference"]
-        if fd is None or not np.isfinite(fd):
-            continue
-        text += (f" {v}: {len(r['became_injury_prone'])} became injury prone, {len(r['became_non_injury_prone'])} "
-                 f"ceased to be (McNemar exact p = {r['mcnemar_exact_pvalue']:.2g}); fraction difference "
-                 f"{100 * fd:+.1f} points ({100 * r['fraction_difference_ci_low']:+.1f} to "
-                 f"{100 * r['fraction_difference_ci_high']:+.1f}, Newcombe paired)")
-        if "above_noise_floor" in r:
-            text += "; above the noise floor" if r["above_noise_floor"] else "; NOT above the noise floor"
-        text += "."
-    return (_SYNTHETIC + text) if synthetic else text
+    return finish(fig, caption_note, out)

@@ -5,27 +5,31 @@ The same JSON Schema (config/schema/config.schema.yaml) serves Snakemake (``snak
 """
 from __future__ import annotations
 
-import copy
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from .config import REPO_ROOT, ConfigError, display_name, load_yaml, validate_against_schema
+from .errors import ConfigError
+from .hashing import deep_merge
+from .ipopt import option_set_problems
+from .paths import DEFAULT_STUDY_FILE, STUDY_SCHEMA_FILE
+from .schema import dotted, fill_defaults, load_schema, validate_against_schema
+from .yamlio import display_name, load_yaml
 
-STUDY_SCHEMA_FILE = REPO_ROOT / "config" / "schema" / "config.schema.yaml"
+__all__ = ["IPOPT_SETS", "VARIANT_KEYS", "study_value_problems", "cross_key_problems", "check_study_values",
+           "load_study_config", "validate_config_files", "load_workflow_config"]
+
+#: The sections a sweep variant may set, deep-merged over the base config's.
+VARIANT_KEYS = ("model_overrides", "study", "ocp")
 
 #: The ocp keys that hold IPOPT option sets (extra_starts: a list of them).
 IPOPT_SETS = ("ipopt", "ipopt_per", "ipopt_warm")
 
 
-def _dotted(path: Sequence) -> str:
-    return ".".join(str(p) for p in path) or "(top level)"
-
-
 def _nonfinite(node: Any, path: tuple = ()) -> list[tuple[tuple, float]]:
     """(key path, value) of every NaN or infinite number in a parsed config tree."""
-    import math
     if isinstance(node, dict):
         return [hit for k, v in node.items() for hit in _nonfinite(v, path + (k,))]
     if isinstance(node, list):
@@ -58,16 +62,15 @@ def study_value_problems(cfg: Any, source_name: str) -> list[str]:
     """Values the schema cannot refuse, one line each naming the file and the key: NaN or
     infinite numbers (JSON Schema's bounds let NaN through: every comparison with NaN is false,
     so ``study.threshold: .nan`` would classify nothing), and IPOPT options that IPOPT does not
-    know or refuses, or linear solvers it does not have (:mod:`skiacl.ocp.ipoptcheck`, asked
+    know or refuses, or linear solvers it does not have (:mod:`skiacl.config.ipopt`, asked
     without solving anything)."""
-    lines = [f"{source_name}: {_dotted(p)} = {v!r}: expected a finite number" for p, v in _nonfinite(cfg)]
+    lines = [f"{source_name}: {dotted(p)} = {v!r}: expected a finite number" for p, v in _nonfinite(cfg)]
     sets = [(p, o) for p, o in _ipopt_sets(cfg) if o]
     if sets:
-        from .ocp.ipoptcheck import option_set_problems
         for path, opts in sets:
             finite = {k: v for k, v in opts.items() if not _nonfinite(v)}
             for key, why in option_set_problems(finite).items():
-                lines.append(f"{source_name}: {_dotted(path + (key,))} = {opts[key]!r}: {why}")
+                lines.append(f"{source_name}: {dotted(path + (key,))} = {opts[key]!r}: {why}")
     return lines
 
 
@@ -109,11 +112,11 @@ def _setting(path: tuple, merged: dict, raw: Any, files: Sequence[tuple[str, Any
         here = _at(tree, raw_path)
         if here is not _MISSING:
             if here == value:
-                return _Setting(_dotted(raw_path), value, name, i)
+                return _Setting(dotted(raw_path), value, name, i)
             break                                   # overridden after the files (snakemake --config)
     if _at(raw, raw_path) is _MISSING:
-        return _Setting(_dotted(raw_path), value, None, -1)
-    return _Setting(_dotted(raw_path), value, source_name, len(files))
+        return _Setting(dotted(raw_path), value, None, -1)
+    return _Setting(dotted(raw_path), value, source_name, len(files))
 
 
 def _is_number(v: Any) -> bool:
@@ -185,11 +188,9 @@ def cross_key_problems(cfg: Any, source_name: str, files: Sequence[str | os.Path
     (ceil(n / shard_size)) than the schema's ``x-max-shard-jobs``, a ``study.certify.band`` that
     does not hold the threshold. Each line names both keys and
     values and the file that sets them (``files``: the config files merged into ``cfg``, in order)."""
-    from .config import _load_schema
-    from .pipeline import VARIANT_KEYS, deep_merge
     if not isinstance(cfg, dict):
         return []
-    sch = _load_schema(str(Path(schema).resolve()))
+    sch = load_schema(str(Path(schema).resolve()))
     trees = []
     for f in files:
         try:
@@ -219,23 +220,9 @@ def check_study_values(cfg: Any, source_name: str, files: Sequence[str | os.Path
         raise ConfigError(problems, source_name)
 
 
-def fill_defaults(instance: Any, schema: dict) -> Any:
-    """Return a copy of ``instance`` with the schema's ``default`` values filled in, recursively
-    into objects whose default is ``{}`` (the same rule as Snakemake's validate)."""
-    if not isinstance(instance, dict) or schema.get("type") != "object":
-        return instance
-    out = copy.deepcopy(instance)
-    for key, sub in schema.get("properties", {}).items():
-        if key not in out and "default" in sub:
-            out[key] = copy.deepcopy(sub["default"])
-        if key in out:
-            out[key] = fill_defaults(out[key], sub)
-    return out
-
-
 def load_study_config(path: str | Path | None = None, overrides: dict | None = None) -> dict:
     """Load, default-fill and validate a study config; raises ConfigError naming file and key."""
-    path = Path(path) if path is not None else REPO_ROOT / "config" / "config.yaml"
+    path = Path(path) if path is not None else DEFAULT_STUDY_FILE
     raw = load_yaml(path) or {}
     for k, v in (overrides or {}).items():
         raw[k] = v
@@ -251,7 +238,7 @@ def validate_config_files(paths: Sequence[str | os.PathLike], schema: str | Path
     """Validate each (partial) study config file on its own against the schema, before they are
     merged, so that every problem names the file that holds it
     (``config/mine.yaml: study.n = 0: expected a number >= 1``). All problems of all files are
-    reported at once in one :class:`~skiacl.config.ConfigError`. Keys are not required here
+    reported at once in one :class:`~skiacl.config.errors.ConfigError`. Keys are not required here
     (defaults fill them in after the merge)."""
     problems: list[str] = []
     for path in paths:
@@ -289,7 +276,6 @@ def load_workflow_config(configfiles: Sequence[str | os.PathLike] = (),
     ``base`` (the Snakefile's ``configfile:``, relative to the working directory) with each of
     ``configfiles`` deep-merged over it in order, each file and the merged result validated
     (problems name the file and the key), defaults filled in."""
-    from .pipeline import deep_merge
     files = [Path(base)] + [Path(p) for p in configfiles if Path(p).resolve() != Path(base).resolve()]
     validate_config_files(files)
     merged: dict = {}

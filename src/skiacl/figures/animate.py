@@ -1,4 +1,4 @@
-"""Landings you can watch: a solved landing as an animated stick figure (issue 14, item 5).
+"""Landings you can watch: a solved landing as an animated stick figure.
 
 One animation shows, frame by frame,
 
@@ -37,7 +37,11 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from ..fileio import atomic_path, write_text_atomic  # noqa: E402
-from .figures import LEFT, RIGHT, _draw_skier, _named, _rot, _style, landing_peaks  # noqa: E402
+from ..ocp.io import load_reference  # noqa: E402
+from ..study.store import read_landings, read_trajectory  # noqa: E402
+from .kit import LEFT, RIGHT, named, note, rot, style  # noqa: E402
+from .reference import landing_peaks  # noqa: E402
+from .skier import draw_skier, draw_snow  # noqa: E402
 
 __all__ = ["LandingMotion", "state_at", "frame_times", "motion_from_reference", "motion_from_landings",
            "contact_point_function", "animate_landing", "placeholder_animation", "ffmpeg_available",
@@ -88,9 +92,8 @@ def frame_times(t_start: float, t_end: float, fps: float, duration: float) -> np
 def motion_from_reference(reference_h5: str | os.PathLike, which: str = "reference", model: Any = None) -> LandingMotion:
     """OP_ref (``which="reference"``) or OP_per(0) (``which="op_per_0"``) from a reference file.
     OP_per(0)'s ACL forces and IGC are computed with ``model`` (needed for ``op_per_0`` only) on
-    OP_per's mesh (the reference mesh from t1 on), by the same rule as every landing's."""
-    from ..ocp.io import load_reference
-
+    OP_per's horizon (the reference from t1 on, :meth:`skiacl.ocp.tracking.ReferenceSolution.base_analysis`),
+    by the same rule as every landing's."""
     ref = load_reference(reference_h5)
     if which == "reference":
         r = ref.final  # the refined solve when OP_ref was refined
@@ -102,9 +105,8 @@ def motion_from_reference(reference_h5: str | os.PathLike, which: str = "referen
             raise ValueError(f"{reference_h5}: holds no OP_per(0) solution ({ref.base_failure or 'not solved'})")
         if model is None:
             raise ValueError("motion_from_reference(which='op_per_0') needs the model")
-        from ..ocp.problems import analyse
         mesh = ref.mesh.sub(ref.k1)
-        a = analyse(model, mesh, ref.base.X, float(ref.settings.touchdown_threshold))
+        a = ref.base_analysis(model)
         return LandingMotion("unperturbed predicted landing OP_per(0)", mesh.nodes, ref.base.X, a.acl,
                              float(a.touchdown), np.asarray(a.peak_acl, float), np.asarray(a.peak_time_after_igc, float))
     raise ValueError(f"which must be 'reference' or 'op_per_0', got {which!r}")
@@ -113,8 +115,6 @@ def motion_from_reference(reference_h5: str | os.PathLike, which: str = "referen
 def motion_from_landings(landings_h5: str | os.PathLike, index: int, label: str | None = None) -> LandingMotion:
     """Landing ``index`` (global) of a results store (``landings.h5`` or a shard). A failed landing
     (NaN arrays) is refused with a ``ValueError`` naming it."""
-    from .store import read_landings, read_trajectory
-
     tr = read_trajectory(landings_h5, index)
     if not np.isfinite(tr["X"]).all():
         raise ValueError(f"{landings_h5}: landing {index} has no solution to animate (status {tr['status']})")
@@ -175,20 +175,7 @@ def _save_animation(fig: Figure, update: Callable[[int], None], n: int, out: Pat
                 writer.grab_frame()
 
 
-def _snow(ax, x0: float, x1: float, R: np.ndarray, tick: float = 0.5) -> None:
-    """Snow surface y = 0 (slope frame) from x0 to x1 (m), rotated by R, with a tick every
-    ``tick`` m of slope so that the motion downhill shows when the camera follows the skier."""
-    top = np.array([[x0, 0.0], [x1, 0.0]])
-    poly = np.vstack([top, [[x1, -0.3], [x0, -0.3]]]) @ R.T
-    ax.fill(poly[:, 0], poly[:, 1], color="#dde8f0", zorder=0, lw=0)
-    t = top @ R.T
-    ax.plot(t[:, 0], t[:, 1], color="#7a99ad", lw=1.2, zorder=0.5)
-    for s in np.arange(math.ceil(x0 / tick) * tick, x1, tick):
-        seg = np.array([[s, 0.0], [s, -0.06]]) @ R.T
-        ax.plot(seg[:, 0], seg[:, 1], color="#7a99ad", lw=0.8, zorder=0.5)
-
-
-def animate_landing(motion: LandingMotion, model: Any, out: str | os.PathLike, *, threshold: float,
+def animate_landing(motion: LandingMotion, model: Any, out: str | os.PathLike, *, acl_threshold_n: float,
                     fps: float = 15.0, duration: float = 6.0, start: float | None = None, end: float | None = None,
                     force_scale: float = 0.25, dpi: int = 80, caption_note: str = "",
                     slope_deg: float | None = None) -> dict:
@@ -196,7 +183,7 @@ def animate_landing(motion: LandingMotion, model: Any, out: str | os.PathLike, *
     ``path``, ``frames``, ``fps``, ``duration_s``, ``window_s`` (solution times shown, s),
     ``slow_motion`` (playing time / solution time), ``peak_acl_n``, ``peak_time_after_igc_s``.
 
-    ``threshold`` (N) is the injury threshold drawn on the ACL panel; ``start``/``end`` (s) the
+    ``acl_threshold_n`` (N) is the injury threshold drawn on the ACL panel; ``start``/``end`` (s) the
     solution-time window (default: the whole solution); ``force_scale`` (m per kN) the arrow length
     of the contact forces; ``dpi`` the resolution; ``caption_note`` is drawn small in the corner
     (e.g. ``"SYNTHETIC demonstration recording"``); ``slope_deg`` (deg) defaults to the model's."""
@@ -214,7 +201,7 @@ def animate_landing(motion: LandingMotion, model: Any, out: str | os.PathLike, *
     C = np.stack([pos_fn(X[:, i]) for i in range(n)], axis=1)  # (2, n, C)
     names = list(model.point_names)
     slope = float(np.degrees(model.slope)) if slope_deg is None else float(slope_deg)
-    R = _rot(-math.radians(slope))
+    R = rot(-math.radians(slope))
     m_per_n = float(force_scale) / 1000.0
 
     t_mid = 0.5 * (motion.t[:-1] + motion.t[1:])
@@ -224,7 +211,7 @@ def animate_landing(motion: LandingMotion, model: Any, out: str | os.PathLike, *
     if not (np.isfinite(peaks).all() and np.isfinite(ptimes).all()):
         peaks, ptimes = landing_peaks(t_mid, motion.acl, motion.igc)
 
-    with _style():
+    with style():
         fig = Figure(figsize=(9.0, 4.0))
         ax = fig.add_axes((0.01, 0.08, 0.50, 0.80))
         bx = fig.add_axes((0.60, 0.15, 0.38, 0.62))
@@ -238,7 +225,7 @@ def animate_landing(motion: LandingMotion, model: Any, out: str | os.PathLike, *
                 bx.plot(px, peaks[k], "o", color=c, ms=3.5)
                 bx.annotate(f"{peaks[k]:.0f} N", (px, peaks[k]), xytext=(4, 4 - 12 * k), textcoords="offset points",
                             fontsize=7, color=c, gid=f"peak_{'rl'[k]}")
-        bx.axhline(threshold, color="k", ls="--", lw=1.0, label=f"threshold {threshold:.0f} N")
+        bx.axhline(acl_threshold_n, color="k", ls="--", lw=1.0, label=f"threshold {acl_threshold_n:.0f} N")
         if rel:
             bx.axvline(0.0, color="0.4", ls=":", lw=0.9)
         cursor = bx.axvline(xa[0], color="0.2", lw=1.0)
@@ -250,18 +237,17 @@ def animate_landing(motion: LandingMotion, model: Any, out: str | os.PathLike, *
             bx.spines[sp].set_visible(False)
         slow = float(duration) / max(t1 - t0, 1e-9)
         title = fig.text(0.01, 0.97, "", fontsize=9, va="top")
-        if caption_note:
-            fig.text(0.995, 0.005, caption_note, ha="right", va="bottom", fontsize=7, color="0.3")
+        note(fig, caption_note, fontsize=7, color="0.3")
         half_w, half_h = 1.3, 1.05
 
         def update(i: int) -> None:
             ax.cla()
             ax.set_axis_off()
-            pts = _named(P[:, i, :], names)
+            pts = named(P[:, i, :], names)
             hip = R @ pts["hip"]
             xs = P[0, i, :]
-            _snow(ax, float(xs.min()) - 3.0, float(xs.max()) + 3.0, R)
-            _draw_skier(ax, pts, R, {"r": RIGHT, "l": LEFT}, {}, hinges=True)
+            draw_snow(ax, xs, R, margin=3.0, depth=0.3, tick=0.5)
+            draw_skier(ax, pts, R, {"r": RIGHT, "l": LEFT}, {}, hinges=True)
             f = F[:, i, :]
             big = np.hypot(f[0], f[1]) > 1.0
             if big.any():
@@ -289,11 +275,10 @@ def placeholder_animation(out: str | os.PathLike, text: str, *, caption_note: st
     """A one-frame animation saying ``text`` (e.g. that a group has no landing to show), so that a
     workflow output exists with an honest content."""
     out = Path(out)
-    with _style():
+    with style():
         fig = Figure(figsize=(9.0, 4.0))
         fig.text(0.5, 0.5, text, ha="center", va="center", fontsize=12)
-        if caption_note:
-            fig.text(0.995, 0.005, caption_note, ha="right", va="bottom", fontsize=7, color="0.3")
+        note(fig, caption_note, fontsize=7, color="0.3")
         _save_animation(fig, lambda i: None, 1, out, 1.0, int(dpi))
     return {"path": str(out), "frames": 1, "label": text}
 

@@ -1,15 +1,15 @@
-"""Classification-stability audit: a landing solved again from independent starts.
+"""Multi-start solves of the classification-stability audit: a landing solved again from other starts.
 
 OP_per has several local optima (README, Known limitations), so a landing's classification can be a
 property of the solver's path. The audit re-solves a seeded sample of the landings
 (:func:`skiacl.study.audit.audit_sample`) from each of these starts and records J2, the peak ACL
 forces and the status of each, next to the study's own solution:
 
-* ``kinematic``: today's warm start, OP_per(0)'s primal-dual solution with the kinematic guess's
+* ``kinematic``: the study's warm start, OP_per(0)'s primal-dual solution with the kinematic guess's
   offsets, then the homotopy fallback (the study's own path when ``ocp.continuation`` is off, so
   then it is not repeated);
 * ``reference``: OP_ref's trajectory with the kinematic guess, primal only, a cold IPOPT start;
-* ``adaptive``: today's warm start with IPOPT's adaptive barrier (``mu_strategy: adaptive``).
+* ``adaptive``: the study's warm start with IPOPT's adaptive barrier (``mu_strategy: adaptive``).
 
 Each start's result is one entry of the landing's ``attempts``
 (``audit_<start>:<status>:J2=<J2>:acl=<right>/<left>:it=<iterations>``, forces in N), which
@@ -22,6 +22,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from .perturbed import PerturbedProblem
 from .settings import OcpSettings
 
 __all__ = ["AUDIT_STARTS", "SAME_J2", "start_settings", "audit_entry", "Auditor"]
@@ -77,7 +78,6 @@ class Auditor:
 
     def problem(self, start: str):
         """The (cached) OP_per of one start."""
-        from .problems import PerturbedProblem
         if start not in self._problems:
             ss = start_settings(self.s, start)
             base = self.base if ss.warm_start_from == "op_per_0" else None

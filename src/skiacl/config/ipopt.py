@@ -14,7 +14,7 @@ Two questions, each answered in milliseconds without solving anything:
   ``pardisolib``). A run-time solver counts as available only if that library loads. CasADi's
   wheels link MUMPS and SPRAL; the HSL solvers (ma27, ma57, ma77, ma86, ma97) need a separately
   obtained ``libhsl.so``. Asking IPOPT to *solve* with an unavailable HSL solver is not safe as a
-  probe (with ma97 it crashed the process here), so only the flags and the library are checked.
+  probe (with ma97 it can crash the process), so only the flags and the library are checked.
 """
 from __future__ import annotations
 

@@ -1,0 +1,164 @@
+"""Rules of ``workflow/rules/analysis.smk``: classification (``classify``), the posture tables
+(``statistics``) and the medoid landings (checkpoint ``medoids``), Steps 3 and 4 of the study."""
+from __future__ import annotations
+
+import os
+from typing import Mapping, Sequence
+
+import pandas as pd
+
+from ..figures.captions import mark_synthetic
+from ..study.audit import audit_records, audit_summary
+from ..study.certify import certify_summary
+from ..study.classify import classify, numerical_bounds, summary
+from ..study.medoid import medoid_summary
+from ..study.stats import exclusion_note, write_tables
+from ..study.store import content_hash, read_landings
+from .environment import Log, read_json, stamp, write_csv, write_json
+
+__all__ = ["run_classify", "run_statistics", "run_medoids", "read_classification", "count_retried",
+           "audit_fields"]
+
+
+def count_retried(attempts: Sequence[str], status: Sequence[str] | None = None) -> int:
+    """Landings solved only after a fallback (a homotopy step, or the warm start after the
+    continuation lost its branch) and, when ``status`` is given, with a converged or acceptable
+    result (a landing that failed after the fallback is counted as failed, not as retried)."""
+    ok = [True] * len(attempts) if status is None else [str(s) in ("converged", "acceptable") for s in status]
+    return int(sum(1 for a, good in zip(attempts, ok) if good and _fell_back(str(a))))
+
+
+def _fell_back(attempts: str) -> bool:
+    """Whether a landing's attempts (joined with ";") went past its first path: a homotopy step, or
+    the warm start after the continuation lost its branch ("fallback"). Continuation steps and
+    audit entries do not count."""
+    return any(x.startswith("homotopy") or x == "fallback" for x in attempts.split(";"))
+
+
+# columns of the landing table that are wall-clock data (not reproducible): left out of the CSV
+_TIMING_COLUMNS = ("wall_seconds",)
+
+
+def run_classify(landings_h5: str | os.PathLike, reference_json: str | os.PathLike, out_csv: str | os.PathLike,
+                 out_json: str | os.PathLike, *, acl_threshold_n: float, confidence: float, variant: str = "base",
+                 solve_source: str | None = None, log: Log = stamp) -> dict:
+    """Classify every landing (peak ACL per knee; injury prone if either exceeds ``acl_threshold_n`` N;
+    failed solves excluded explicitly) and write the table (CSV) and a summary (JSON: counts,
+    injury-prone fraction with its Clopper-Pearson interval, converged / acceptable / failed /
+    retried counts (retried: solved only after the homotopy fallback), every failed landing with
+    its index, status, IPOPT return status and attempts (``failed_landings``), the reference's
+    status, and which variant's solves were analysed)."""
+    df = read_landings(landings_h5)
+    c = classify(df, acl_threshold_n)
+    s = summary(df, acl_threshold_n, confidence)
+    ref = read_json(reference_json)
+    failed = df[~c["included"].to_numpy(bool)]
+    s.update({"variant": variant, "landings_from_variant": solve_source or variant,
+              "n_retried": count_retried(df["attempts"], df["status"]),
+              "failed_landings": [{"index": int(r["index"]), "status": str(r["status"]),
+                                   "return_status": str(r["return_status"]), "attempts": str(r["attempts"])}
+                                  for _, r in failed.iterrows()],
+              "status_counts": {str(k): int(v) for k, v in df["status"].value_counts().sort_index().items()},
+              "return_status_counts": {str(k): int(v) for k, v in
+                                       df["return_status"].value_counts().sort_index().items()},
+              "iterations_total": int(df["iterations"].clip(lower=0).sum()),
+              "reference_status": ref["status"], "reference_return_status": ref["return_status"],
+              "synthetic_recording": bool(ref.get("synthetic_recording", False)),
+              "landings_content_sha256": content_hash(landings_h5)})
+    s.update(audit_fields(df, acl_threshold_n, confidence, log))
+    s.update(numerical_bounds(c, s.get("audit_class_differs_indices", []), confidence))
+    s.update(certify_summary(df, acl_threshold_n, confidence, s.get("audit_class_differs_indices", [])))
+    log(_numerical_line(s))
+    log(_certify_line(s))
+    tab = c.drop(columns=[k for k in _TIMING_COLUMNS if k in c])
+    write_csv(tab, out_csv)
+    write_json(out_json, s)
+    log(f"{s['n_total']} landings: {s['n_converged']} converged, {s['n_acceptable']} acceptable, "
+        f"{s['n_failed']} failed, {s['n_retried']} retried; {s['n_injury_prone']} of {s['n_included']} included "
+        f"injury prone (> {acl_threshold_n:g} N)")
+    return s
+
+
+def _numerical_line(s: Mapping) -> str:
+    """One log line: the injury-prone fraction with its sampling interval and numerical bounds."""
+    head = (f"injury prone {100 * s['fraction']:.1f} % ({100 * s['confidence']:.0f} % CI "
+            f"{100 * s['ci_low']:.1f}-{100 * s['ci_high']:.1f} %)")
+    src = "mesh refinement" if s["numerical_error_estimated"] else "no mesh-error estimate (ocp.refinement off)"
+    return (f"{head}; numerical bounds {100 * s['fraction_numerical_low']:.1f}-{100 * s['fraction_numerical_high']:.1f} % "
+            f"({s['n_numerically_uncertain']} landings within their numerical error of the threshold, "
+            f"{s['n_uncertain_from_audit']} more from the audit; {src})")
+
+
+def _certify_line(s: Mapping) -> str:
+    """One log line: what certification did, and the fraction before it (both intervals)."""
+    if not s["n_certified"]:
+        return "certification: no landing certified (study.certify off, or none in the band)"
+    return (f"certification: {s['n_certified']} landings certified, {s['n_certify_other_solution']} reported "
+            f"from another start (lower J2), class changed on {s['n_certify_class_changed']} "
+            f"{s['certify_class_changed_indices']}, {s['n_certify_ties']} ties; before certification "
+            f"{s['certify_before_n_injury_prone']} of {s['certify_before_n_included']} injury prone, "
+            f"{100 * s['certify_before_fraction']:.1f} % (CI {100 * s['certify_before_ci_low']:.1f}-"
+            f"{100 * s['certify_before_ci_high']:.1f} %, numerical bounds "
+            f"{100 * s['certify_before_fraction_numerical_low']:.1f}-"
+            f"{100 * s['certify_before_fraction_numerical_high']:.1f} %)")
+
+
+def audit_fields(df, acl_threshold_n: float, confidence: float, log: Log) -> dict:
+    """The classification-stability audit's summary fields (:func:`skiacl.study.audit.audit_summary`)
+    from the audit entries in the landings' attempts, and one log line."""
+    a = audit_summary(audit_records(df, acl_threshold_n), confidence)
+    if a["audit_n"]:
+        log(f"audit: {a['audit_n']} landings from {', '.join(a['audit_starts']) or 'no other start'}; class of the "
+            f"branch solution differs from the lowest-J2 start's on {a['audit_class_differs']} of "
+            f"{a['audit_n_compared']} ({100 * a['audit_class_differs_fraction']:.0f} %, "
+            f"{100 * confidence:.0f} % CI {100 * a['audit_class_differs_ci_low']:.0f}-"
+            f"{100 * a['audit_class_differs_ci_high']:.0f} %); branch solution not the lowest J2 on "
+            f"{a['audit_branch_not_lowest_j2']} (median excess {100 * a['audit_j2_excess_median']:.1f} %, "
+            f"max {100 * a['audit_j2_excess_max']:.1f} %)")
+    else:
+        log("audit: no audited landings (study.audit selects none)")
+    return a
+
+
+def read_classification(path: str | os.PathLike):
+    """The classification table written by :func:`run_classify` as a DataFrame."""
+    df = pd.read_csv(path, float_precision="round_trip")
+    df["peak_leg"] = df["peak_leg"].astype(object).where(df["peak_leg"].notna(), None)
+    for col in ("included", "injury_prone", "certified", "certify_tie", "numerically_uncertain", "mesh_converged"):
+        if col not in df:
+            continue
+        df[col] = df[col].astype(bool)
+    for col in ("status", "return_status", "attempts"):
+        df[col] = df[col].fillna("").astype(str)
+    return df
+
+
+def run_statistics(classification_csv: str | os.PathLike, recording_json: str | os.PathLike,
+                   outdir: str | os.PathLike, *, digits: int = 1, log: Log = stamp) -> dict:
+    """Posture variables at IGC, Table 1 (medians and quartiles per group, Mann-Whitney U) and
+    Table 2 (Spearman against the peak ACL force) as CSV, Markdown and LaTeX in ``outdir``."""
+    df = read_classification(classification_csv)
+    synthetic = bool(read_json(recording_json).get("synthetic", False))
+    captions = {"table1": mark_synthetic("Posture at initial ground contact (deg): median [Q1, Q3] of the "
+                                         "injury-prone and non-injury-prone landings, Mann-Whitney U test.",
+                                         synthetic),
+                "table2": mark_synthetic("Spearman rank correlation of the posture at initial ground contact "
+                                         "with the peak ACL force.", synthetic)}
+    paths = write_tables(df, outdir, digits=int(digits), captions=captions)
+    log(exclusion_note(df))
+    if "certified" in df and df["certified"].astype(bool).any():
+        cert = df[df["certified"].astype(bool)]
+        log(f"the tables use the certified solution of {len(cert)} landings near the threshold (the lowest J2 "
+            f"over the audit's starts): indices {', '.join(map(str, cert['index'].astype(int)))}")
+    log(f"wrote {', '.join(sorted(paths))} to {outdir}")
+    return paths
+
+
+def run_medoids(classification_csv, out_json, *, log: Log = stamp) -> dict:
+    """Each group's medoid landing (:mod:`skiacl.study.medoid`: nearest the group's median IGC
+    posture in SD units) with the group's medians and SDs, written as JSON
+    (``{group: {index, distance, n_candidates, peak_leg, posture, median, sd, variables}}``)."""
+    s = medoid_summary(read_classification(classification_csv))
+    write_json(out_json, s)
+    log("medoid landings: " + ", ".join(f"{g} {v['index']} (of {v['n_candidates']})" for g, v in s.items()))
+    return s

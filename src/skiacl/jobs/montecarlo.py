@@ -1,0 +1,251 @@
+"""Rules of ``workflow/rules/montecarlo.smk``: the perturbations (``perturbations``), the sharded
+OP_per solves (``shard``), their certification (``certify``) and the merge (``merge``), Step 2 of
+the study; plus :func:`solve_landing`, one landing solved again as its shard job solved it."""
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import h5py
+import numpy as np
+import pandas as pd
+
+from .. import __version__
+from ..config import config_hash, software_versions
+from ..config.provenance import provenance
+from ..fileio import sha256_file
+from ..model import SkierModel
+from ..ocp import OcpSettings, PerturbedProblem
+from ..ocp.certify import Branch, certified_landing, certify as certify_one, needs_certification
+from ..ocp.io import load_reference
+from ..ocp.multistart import Auditor
+from ..ocp.settings import POSTURE
+from ..study.audit import audit_sample
+from ..study.perturbations import draw_perturbations, perturbation, perturbation_table
+from ..study.store import content_hash, merge_shards, read_landings, read_provenance, rewrite_shard, write_shard
+from ..variants import shard_config, shard_ranges, solve_sources, variant_configs
+from .environment import Log, stamp, write_csv
+
+__all__ = ["run_perturbations", "perturbations_for", "perturbed_problem", "run_shard", "run_certify", "run_merge",
+           "solve_landing"]
+
+
+def run_perturbations(out_csv: str | os.PathLike, *, n: int, seed: int, sd_deg: Mapping[str, float],
+                      log: Log = stamp) -> None:
+    """All perturbations of the study (deg), one independent random stream per global landing
+    index (``skiacl.study.perturbations``), as CSV (``index``, ``eps_<posture>``; full precision)."""
+    table = perturbation_table(int(seed), int(n), dict(sd_deg))
+    write_csv(table, out_csv)
+    log(f"wrote {n} perturbations (seed {seed}, SD {dict(sd_deg)} deg) to {out_csv}")
+
+
+def perturbations_for(csv: str | os.PathLike, start: int, stop: int, seed: int, sd_deg: Mapping) -> "Any":
+    """Rows [start, stop) of the perturbation table, checked against a fresh draw."""
+    table = pd.read_csv(csv, float_precision="round_trip")
+    rows = table[(table["index"] >= start) & (table["index"] < stop)].sort_values("index")
+    if rows["index"].tolist() != list(range(start, stop)):
+        raise ValueError(f"{csv}: does not hold the landing indices [{start}, {stop})")
+    eps = rows[[f"eps_{p}" for p in POSTURE]].to_numpy(float)
+    fresh = draw_perturbations(int(seed), stop - start, dict(sd_deg), start=start)
+    if not np.array_equal(eps, fresh):
+        raise ValueError(f"{csv}: perturbations of [{start}, {stop}) differ from the draw of seed {seed} "
+                         f"with SD {dict(sd_deg)}: the table is stale")
+    return eps
+
+
+def perturbed_problem(cfg: Mapping, reference_h5: str | os.PathLike, *, print_level: int | None = None,
+                      log: Log = stamp):
+    """OP_per of a study (``cfg`` is :func:`skiacl.variants.shard_config`) around its reference,
+    built as every shard job builds it (also used by :func:`solve_landing`); ``print_level``
+    overrides IPOPT's."""
+    settings = OcpSettings.from_dict(cfg["ocp"])
+    if print_level is not None:  # in every option set OP_per merges (ipopt_warm comes last)
+        for name in ("ipopt_per", "ipopt_warm"):
+            setattr(settings, name, {**getattr(settings, name), "print_level": int(print_level)})
+    model = SkierModel.from_config(cfg["model_parameters"], cfg["model_overrides"])
+    return PerturbedProblem(model, load_reference(reference_h5), settings, log=log)
+
+
+def run_shard(out_h5: str | os.PathLike, reference_h5: str | os.PathLike, perturbations_csv: str | os.PathLike,
+              cfg: Mapping, *, start: int, stop: int, extra_provenance: Mapping | None = None,
+              log: Log = stamp) -> list:
+    """Solve OP_per for the landings [start, stop): OP_per is built once for the reference, then
+    each landing is solved from its perturbation; a failed solve is stored with its status. Writes
+    one HDF5 shard (``skiacl.study.store.write_shard``, atomic). ``cfg`` is
+    :func:`skiacl.variants.shard_config`. The audited landings (``study.audit``) are also solved
+    from the audit's starts, into their attempts. Certification is the next job's
+    (:func:`run_certify`)."""
+    start, stop = int(start), int(stop)
+    study = cfg["study"]
+    eps = perturbations_for(perturbations_csv, start, stop, study["seed"], study["sd_deg"])
+    t0 = time.perf_counter()
+    problem = perturbed_problem(cfg, reference_h5, log=log)
+    log(f"OP_per built in {time.perf_counter() - t0:.1f} s; solving landings [{start}, {stop})")
+    results, n = [], stop - start
+    audited, auditor = _audit_plan(cfg, problem, start, stop, log)
+    for k, i in enumerate(range(start, stop)):
+        res = problem.solve(eps[k], index=i)
+        rec = res.record
+        if i in audited:  # the classification-stability audit: independent starts, in the attempts
+            rec.attempts = list(rec.attempts) + auditor.entries(auditor.solve_results(eps[k], index=i), index=i)
+        rf, fin = res.refinement, res.final
+        mesh_note = ""
+        if rf is not None:
+            mesh_note = (f" after {rf.final_level} refinement level(s), {res.iterations} iterations in all, "
+                         f"{'converged' if rf.converged else 'NOT converged'} within the tolerance, error "
+                         f"{rf.peak_error[0]:.0f}/{rf.peak_error[1]:.0f} N")
+        log(f"landing {k + 1} of {n} (global index {i}): {rec.status} ({rec.return_status}), "
+            f"{rec.iterations} iterations, {rec.wall_seconds:.1f} s; peak ACL R {fin.analysis.peak_acl[0]:.0f} N, "
+            f"L {fin.analysis.peak_acl[1]:.0f} N{mesh_note}; attempts {';'.join(rec.attempts)}")
+        results.append(res)
+    extra = {"kind_of_run": "OP_per shard", "root_seed": int(study["seed"]), "index_start": start,
+             "index_stop": stop, "model_hash": cfg["model_hash"], "reference_sha256": sha256_file(reference_h5),
+             **software_versions(), **dict(extra_provenance or {})}
+    prov = provenance(cfg, extra=extra, timestamp=False)
+    write_shard(out_h5, results, prov, index_range=(start, stop))
+    ok = sum(r.record.ok for r in results)
+    log(f"wrote {out_h5}: {ok} of {n} landings converged or acceptable")
+    return results
+
+
+def _audit_plan(cfg: Mapping, problem, start: int, stop: int, log: Log) -> tuple[set, Any]:
+    """The audited landings of [start, stop) (``study.audit``, :func:`skiacl.study.audit.audit_sample`)
+    and one solver of the audit's starts (None when none is audited here)."""
+    study = cfg["study"]
+    a = study.get("audit") or {}
+    sample = audit_sample(study["seed"], study["n"], a.get("fraction", 0.0), a.get("min_landings", 0))
+    mine = {i for i in sample if start <= i < stop}
+    if not mine:
+        return set(), None
+    starts = list(a.get("starts", []))
+    log(f"classification-stability audit: landings {sorted(mine)} of this shard, starts {starts}")
+    return mine, Auditor(problem.model, problem.ref, problem.s, starts, base=problem.base, log=log)
+
+
+def run_certify(shard_h5: str | os.PathLike, out_h5: str | os.PathLike, reference_h5: str | os.PathLike,
+                perturbations_csv: str | os.PathLike, cfg: Mapping, certify: Mapping, *,
+                extra_provenance: Mapping | None = None, log: Log = stamp) -> dict:
+    """Certify the landings of one shard (:mod:`skiacl.ocp.certify`): those whose deciding peak
+    is in ``certify['band']`` x ``certify['threshold']`` (or, with ``uncertain``, whose class could
+    flip within their mesh error) are solved again from ``certify['starts']`` and the lowest-J2
+    solution is stored; every other landing is copied unchanged. ``cfg`` is the shard's
+    :func:`skiacl.variants.shard_config` (it builds OP_per, only when some landing is certified),
+    ``certify`` :func:`skiacl.variants.certify_config`'s ``certify``. Writes ``out_h5`` (atomic,
+    the shard's layout and provenance plus ``certify_*`` keys: the certification's config, hash,
+    versions and commit, the certified indices, its wall seconds and ``extra_provenance``).
+    Returns {index: Choice} of the certified landings."""
+    thr, band, unc = float(certify["threshold"]), list(certify["band"]), bool(certify["uncertain"])
+    prov_in = read_provenance(shard_h5)
+    if prov_in.get("config_hash") != config_hash(cfg):
+        raise ValueError(f"{shard_h5}: config_hash {prov_in.get('config_hash')} is not that of this study's solves "
+                         f"({config_hash(cfg)}): the shard belongs to another configuration")
+    df = read_landings(shard_h5)
+    done = df["index"][df["certified"] | df["attempts"].str.contains("certified:", regex=False)].tolist()
+    if done:
+        raise ValueError(f"{shard_h5}: landings {done[:10]} are certified already (a shard written by skiacl "
+                         "0.7.0, whose shard job certified): a shard is certified once")
+    branches = [Branch.from_row(row) for row in df.to_dict("records")]
+    todo = [b for b in branches if needs_certification(b, thr, band, unc)]
+    log(f"certification of {shard_h5}: {len(todo)} of {len(branches)} landings have their deciding peak in "
+        f"{band} x {thr:g} N{' or are numerically uncertain' if unc else ''}; starts {list(certify['starts'])}")
+    choices, replace, update = {}, [], {}
+    t_all = time.perf_counter()
+    if todo:
+        study = cfg["study"]
+        lo, hi = int(df["index"].min()), int(df["index"].max()) + 1
+        eps = perturbations_for(perturbations_csv, lo, hi, study["seed"], study["sd_deg"])
+        problem = perturbed_problem(cfg, reference_h5, log=log)
+        auditor = Auditor(problem.model, problem.ref, problem.s, list(certify["starts"]), base=problem.base, log=log)
+        for k, b in enumerate(todo):
+            t0 = time.perf_counter()
+            solved = auditor.solve_results(eps[b.index - lo], index=b.index)
+            c = certify_one(b, solved, thr)
+            choices[b.index] = c.choice
+            if c.winner is None:
+                update[b.index] = {"attempts": c.attempts, "iterations": c.iterations, "wall_seconds": c.wall_seconds,
+                                   "certified": 1, "certify_tie": int(bool(c.choice.tie))}
+            else:
+                replace.append(certified_landing(c, b, eps[b.index - lo]))
+            sols = "; ".join(e for e in c.attempts if e.startswith("certify_"))
+            log(f"landing {k + 1} of {len(todo)} certified (global index {b.index}): {c.choice.chosen} reported"
+                f"{f', tie {c.choice.tie}' if c.choice.tie else ''}; {time.perf_counter() - t0:.1f} s; {sols}")
+    extra = {f"certify_{k}": v for k, v in provenance(dict(certify), timestamp=False).items()}
+    extra.update({"certify_n": len(todo), "certify_indices": [b.index for b in todo],
+                  "certify_wall_seconds": round(time.perf_counter() - t_all, 3)})
+    extra.update({(k if k.startswith("certify_") else f"certify_{k}"): v for k, v in (extra_provenance or {}).items()})
+    rewrite_shard(shard_h5, out_h5, replace=replace, update=update, provenance=extra)
+    log(f"wrote {out_h5}: {len(todo)} certified, {len(replace)} by another start's solution")
+    return choices
+
+
+def run_merge(shards: Sequence[str | os.PathLike], out_h5: str | os.PathLike, *, expected_config_hash: str,
+              n: int, log: Log = stamp) -> None:
+    """Merge the shards of a study into one results file (``merge_shards``: config hash, index
+    ranges, mesh and layout checked; certified shards must agree on their certification,
+    ``certify_config_hash``)."""
+    merge_shards(list(shards), out_h5, expected_config_hash=expected_config_hash, expected_range=(0, int(n)),
+                 strict_keys=("config_hash", "root_seed", "certify_config_hash"))
+    log(f"merged {len(shards)} shard(s), {n} landings, into {out_h5}; content sha256 {content_hash(out_h5)}")
+
+
+def solve_landing(config: Mapping, index: int, *, variant: str = "base", results: str | os.PathLike = "results",
+                  print_level: int = 5, log: Log = stamp) -> tuple[Any, dict | None, dict]:
+    """Solve OP_per again for landing ``index`` of a finished (or partly run) study, for
+    debugging, with IPOPT's ``print_level`` (5: the full iteration log on stdout). Nothing is
+    written. ``config`` is the validated workflow config (e.g.
+    :func:`skiacl.config.load_workflow_config`), ``results`` the workflow's results directory.
+
+    Uses exactly what the shard job used: the variant's ``reference.h5`` (refused if it was
+    solved for another configuration), its perturbation (``perturbations.csv`` when present,
+    checked against a fresh draw of ``SeedSequence(seed, spawn_key=(index,))``) and the same ocp
+    settings. Returns the ``LandingResult``, the stored row of the landing's shard (the study
+    path's solution; or of ``landings.h5`` when the shard is gone) as a dict (``None`` if not
+    solved yet) and a dict of the paths used."""
+    variants = variant_configs(config)
+    if variant not in variants:
+        raise ValueError(f"no study variant {variant!r} (the config has {', '.join(variants)})")
+    src = solve_sources(variants, variant, version=__version__)
+    cfg = shard_config(variants[variant], src["model_hash"], __version__)
+    n, seed, sd = int(cfg["study"]["n"]), int(cfg["study"]["seed"]), cfg["study"]["sd_deg"]
+    index = int(index)
+    if not 0 <= index < n:
+        raise ValueError(f"landing index {index} is outside the study's range 0..{n - 1} (study.n = {n})")
+    ref_src, sol_src = src["reference"], src["solves"]
+    root = Path(results)
+    ref_h5 = root / ref_src / "reference.h5"
+    if not ref_h5.is_file():
+        raise ValueError(f"{ref_h5}: no reference solution; run the workflow first (its reference rule)")
+    with h5py.File(ref_h5, "r") as f:
+        ref_hash = f.attrs.get("config_hash")
+    if ref_hash != src["reference_hash"]:
+        raise ValueError(f"{ref_h5} was solved for another configuration (config_hash {ref_hash}, this config "
+                         f"has {src['reference_hash']}): rerun the workflow with this config first")
+    csv = root / variant / "perturbations.csv"
+    if csv.is_file():
+        eps = perturbations_for(csv, index, index + 1, seed, sd)[0]
+    else:
+        eps = perturbation(seed, index, sd)
+    stored, stored_from = None, None
+    k = next((j for j, (a, b) in enumerate(shard_ranges(n, variants[sol_src]["study"]["shard_size"]))
+              if a <= index < b), None)
+    # the shard first: it holds the study path's solution, which this solve repeats (landings.h5
+    # holds the certified one, possibly from another start)
+    for cand in (root / sol_src / "shards" / f"shard_{k}.h5", root / sol_src / "landings.h5"):
+        if cand.is_file():
+            df = read_landings(cand)
+            rows = df[df["index"] == index]
+            if len(rows):
+                stored, stored_from = rows.iloc[0].to_dict(), cand
+                break
+    log(f"landing {index} of variant {variant!r}: reference {ref_h5}, perturbation (deg) "
+        + ", ".join(f"{p} {v:.4g}" for p, v in zip(POSTURE, eps)))
+    problem = perturbed_problem(cfg, ref_h5, print_level=print_level, log=log)
+    log(f"solving landing {index} (IPOPT print_level {int(print_level)})")
+    sys.stdout.flush()
+    res = problem.solve(np.asarray(eps, float), index=index)
+    sys.stdout.flush()
+    return res, stored, {"reference": str(ref_h5), "perturbations": str(csv) if csv.is_file() else None,
+                         "stored": str(stored_from) if stored_from else None}

@@ -1,0 +1,40 @@
+"""The solution entries that the audit (:mod:`skiacl.ocp.multistart`) and the certification
+(:mod:`skiacl.ocp.certify`) append to a landing's ``attempts`` (entries joined with ";")::
+
+    audit_<start>:<status>:J2=<j2>:acl=<r>/<l>:it=<iterations>
+    certify_<name>:<status>:J2=<j2>:acl=<r>/<l>:err=<er>/<el>:it=<iterations>
+
+Peaks and errors are in N; ``err`` (the certification's peak error estimates) only in the second.
+"""
+from __future__ import annotations
+
+import re
+
+__all__ = ["solution_entries"]
+
+
+def _pattern(prefix: str, with_error: bool) -> re.Pattern:
+    err = r":err=(?P<er>[^/]+)/(?P<el>[^:]+)" if with_error else ""
+    return re.compile(rf"^{prefix}_(?P<name>[a-z_]+):(?P<status>[a-z]+):J2=(?P<j2>[^:]+):acl=(?P<r>[^/]+)/"
+                      rf"(?P<l>[^:]+){err}:it=(?P<it>-?\d+)$")
+
+
+_PATTERNS = {"audit": _pattern("audit", False), "certify": _pattern("certify", True)}
+
+
+def solution_entries(attempts: str, prefix: str) -> list[tuple[str, dict]]:
+    """``(name, solution)`` for each ``<prefix>_<name>:...`` entry of ``attempts`` (``prefix``
+    "audit" or "certify"), in order. A solution has status, j2, peak_acl_r, peak_acl_l, for
+    "certify" also peak_error_r, peak_error_l, and iterations; other entries are skipped."""
+    pattern = _PATTERNS[prefix]
+    out = []
+    for a in str(attempts).split(";"):
+        m = pattern.match(a)
+        if m:
+            sol = {"status": m["status"], "j2": float(m["j2"]), "peak_acl_r": float(m["r"]),
+                   "peak_acl_l": float(m["l"])}
+            if "er" in pattern.groupindex:
+                sol.update(peak_error_r=float(m["er"]), peak_error_l=float(m["el"]))
+            sol["iterations"] = int(m["it"])
+            out.append((m["name"], sol))
+    return out
