@@ -12,18 +12,18 @@ import pandas as pd
 import seaborn as sns
 from matplotlib.figure import Figure
 
+from ..ocp.records import OK_STATUS
 from ..study.stats import posture_variables
 from .kit import LEFT, RIGHT, finish, named, rot, style
 from .skier import draw_skier, draw_snow
 
 __all__ = ["fig_peak_histograms", "fig_posture_boxplots", "fig_medoid_stick_figures", "fig_sweep"]
 
-_OK = ("converged", "acceptable")
 
 
 # ----------------------------------------------------------------------------- Figure 2
 def _included(df: pd.DataFrame) -> pd.DataFrame:
-    mask = df["included"].astype(bool) if "included" in df else df["status"].isin(_OK)
+    mask = df["included"].astype(bool) if "included" in df else df["status"].isin(OK_STATUS)
     return df[mask]
 
 

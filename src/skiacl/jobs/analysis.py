@@ -8,6 +8,7 @@ from typing import Mapping, Sequence
 import pandas as pd
 
 from ..figures.captions import mark_synthetic
+from ..ocp.records import OK_STATUS
 from ..study.audit import audit_records, audit_summary
 from ..study.certify import certify_summary
 from ..study.classify import classify, numerical_bounds, summary
@@ -24,7 +25,7 @@ def count_retried(attempts: Sequence[str], status: Sequence[str] | None = None) 
     """Landings solved only after a fallback (a homotopy step, or the warm start after the
     continuation lost its branch) and, when ``status`` is given, with a converged or acceptable
     result (a landing that failed after the fallback is counted as failed, not as retried)."""
-    ok = [True] * len(attempts) if status is None else [str(s) in ("converged", "acceptable") for s in status]
+    ok = [True] * len(attempts) if status is None else [str(s) in OK_STATUS for s in status]
     return int(sum(1 for a, good in zip(attempts, ok) if good and _fell_back(str(a))))
 
 

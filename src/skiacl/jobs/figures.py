@@ -22,6 +22,7 @@ from ..figures.reference import fig_reference_acl
 from ..figures.study import fig_medoid_stick_figures, fig_peak_histograms, fig_posture_boxplots
 from ..model import SkierModel
 from ..ocp.io import load_reference
+from ..ocp.records import OK_STATUS
 from ..ocp.settings import POSTURE
 from ..study.convergence import running_fraction
 from ..study.posture import points_at_posture
@@ -198,7 +199,7 @@ def run_fig_reference_acl(reference_h5, reference_json, recording_json, out_pdf,
         for k in ("peak_r", "time_r", "peak_l", "time_l"):
             numbers.pop(k, None)
     text = caption("reference_acl", synthetic, **numbers)
-    if s.get("status") not in ("converged", "acceptable"):
+    if s.get("status") not in OK_STATUS:
         text += f" The reference solve did NOT converge (status {s.get('status')}, {s.get('return_status')})."
     save_outputs(fig, out_pdf, caption_txt, text, dpi, log)
 

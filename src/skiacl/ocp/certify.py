@@ -37,12 +37,12 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from .multistart import SAME_J2
+from .records import OK_STATUS
 from .refine import numerically_uncertain
 
 __all__ = ["SAME_J2", "Branch", "Certified", "Choice", "in_band", "needs_certification", "choose", "entry",
            "certify", "certified_landing", "certified_result"]
 
-OK = ("converged", "acceptable")
 
 
 def in_band(peaks: Sequence[float], acl_threshold_n: float, band: Sequence[float]) -> bool:
@@ -76,7 +76,7 @@ class Branch:
 
     @property
     def ok(self) -> bool:
-        return self.status in OK
+        return self.status in OK_STATUS
 
     @classmethod
     def of(cls, res) -> "Branch":
@@ -144,16 +144,16 @@ def choose(cands: Mapping[str, tuple], acl_threshold_n: float, same_j2: float = 
     lower than the branch's by more than ``same_j2`` relative, or the branch failed (the audit's
     rule, :func:`skiacl.study.audit.audit_summary`); the tie as in the module docstring."""
     names = list(cands)
-    ok = [n for n in names if cands[n][0] in OK]
+    ok = [n for n in names if cands[n][0] in OK_STATUS]
     best = names[0]
     if ok:
         low = min(ok, key=lambda n: cands[n][1])
         b_st, b_j2, _ = cands[best]
-        if b_st not in OK or cands[low][1] < b_j2 * (1.0 - same_j2):
+        if b_st not in OK_STATUS or cands[low][1] < b_j2 * (1.0 - same_j2):
             best = low
     b_st, b_j2, b_p = cands[best]
     tie = []
-    if b_st in OK:
+    if b_st in OK_STATUS:
         tie = [n for n in ok if n != best and abs(cands[n][1] - b_j2) <= same_j2 * abs(b_j2)
                and (cands[n][2] > acl_threshold_n) != (b_p > acl_threshold_n)]
     return Choice(best, [best] + tie if tie else [])

@@ -11,8 +11,11 @@ from .analysis import Analysis, analyse
 from .collocation import Transcription, max_dynamics_violation
 from .settings import OcpSettings
 
-__all__ = ["SolveRecord", "BaseSolution", "LandingResult", "make_record", "solve_status", "timing_split",
+__all__ = ["OK_STATUS", "SolveRecord", "BaseSolution", "LandingResult", "make_record", "solve_status", "timing_split",
            "replace_settings"]
+
+
+OK_STATUS = ("converged", "acceptable")  # the statuses of a solve whose solution counts
 
 
 def solve_status(stats: dict) -> str:
@@ -53,7 +56,7 @@ class SolveRecord:
     @property
     def ok(self) -> bool:
         """Converged or acceptable, with the dynamics holding on re-check."""
-        return self.status in ("converged", "acceptable")
+        return self.status in OK_STATUS
 
 
 def make_record(tr: Transcription, sol: dict, lbx, ubx, touchdown_force_n: float, attempts: list) -> SolveRecord:

@@ -12,9 +12,10 @@ from typing import Mapping
 import numpy as np
 import pandas as pd
 
+from ..ocp.records import OK_STATUS
+
 __all__ = ["OK_STATUS", "classify", "clopper_pearson", "numerical_bounds", "summary", "sweep_table"]
 
-OK_STATUS = ("converged", "acceptable")
 
 
 def classify(df: pd.DataFrame, acl_threshold_n: float = 2000.0) -> pd.DataFrame:
