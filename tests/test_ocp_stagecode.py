@@ -107,7 +107,7 @@ def test_library_cache_reuses_and_separates(tmp_path):
     assert c != a and len(logs) == 2
     ext = ca.external("skiacl_test_sq", str(a))
     np.testing.assert_allclose(np.array(ext([3.0, -2.0])).ravel(), [9.0, 4.0])
-    assert not list(tmp_path.glob("*.tmp"))
+    assert not [p.name for p in tmp_path.iterdir() if ".tmp" in p.name]  # no temporary file left
 
 
 def test_failing_compiler_is_reported(tmp_path):
@@ -185,7 +185,7 @@ def test_concurrent_processes_compile_once(tmp_path):
     assert sorted(n for _, n in results) == [0, 1]
     ext = ca.external("skiacl_test_race", results[0][0])
     np.testing.assert_allclose(np.array(ext([1.0, 2.0, 3.0])).ravel(), np.sin([1, 2, 3]) * [1, 2, 3])
-    assert not list(tmp_path.glob("*.tmp"))
+    assert not [p.name for p in tmp_path.iterdir() if ".tmp" in p.name]  # no temporary file left
 
 
 def test_equal_pairs_rows_in_both_derivative_modes():

@@ -32,6 +32,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from ..fileio import atomic_path
+
 
 def default_cache_dir() -> Path:
     """``$SKIACL_CACHE`` or ``$XDG_CACHE_HOME/skiacl`` (default ``~/.cache/skiacl``)."""
@@ -97,16 +99,15 @@ def compile_cached(functions: list[ca.Function], cache_dir: str | Path | None = 
                 pass
             if lib.exists():  # another process compiled it while we waited
                 return lib
-            shutil.copy(src, cache / f"stagecode_{key}.c")
-            part = cache / f"stagecode_{key}.so.{os.getpid()}.tmp"
+            with atomic_path(cache / f"stagecode_{key}.c") as c_copy:  # kept beside the library
+                shutil.copy(src, c_copy)
             log(f"compiling interval derivatives ({src.stat().st_size / 1e6:.1f} MB of C, {cc} "
                 f"{' '.join(flags)}) into {lib}")
-            res = subprocess.run([cc, *flags, "-fPIC", "-shared", "-o", str(part), str(src), "-lm"],
-                                 capture_output=True, text=True)
-            if res.returncode != 0:
-                part.unlink(missing_ok=True)
-                raise RuntimeError(f"{cc} failed on {cache / f'stagecode_{key}.c'}: {res.stderr[-2000:]}")
-            os.replace(part, lib)
+            with atomic_path(lib) as part:  # the compiler writes a temporary file, renamed when done
+                res = subprocess.run([cc, *flags, "-fPIC", "-shared", "-o", str(part), str(src), "-lm"],
+                                     capture_output=True, text=True)
+                if res.returncode != 0:
+                    raise RuntimeError(f"{cc} failed on {cache / f'stagecode_{key}.c'}: {res.stderr[-2000:]}")
     return lib
 
 
