@@ -65,6 +65,21 @@ def test_boosting_sees_an_interaction_the_linear_model_misses():
     assert cv["boosting_auc"] <= cv["logistic_auc"] + 0.02 and cv["logistic_auc"] > 0.7
 
 
+def test_risk_settings_reach_the_fit_and_bad_ones_name_the_key():
+    """study.risk's folds and trees are the ones the cross-validation uses: a single boosting
+    round of depth 1 (a stump, a step in one component) cannot represent the trunk x hip
+    interaction, so its out-of-fold AUC stays at chance (0.496 at these seeds, bound 0.6) where
+    the default trees on the same 3 folds see it (0.696, bound 0.6: margins of 0.1 either side,
+    far above the BLAS-level rounding of a tree fit). A bad value fails validation, naming the key."""
+    from skiacl.config import ConfigError, load_study_config
+    z, y = simulate(1500, 3, interaction=True)
+    stump = cv_auc(y, z, folds=3, seed=1, boosting={"max_depth": 1, "max_iter": 1})
+    assert stump["folds"] == 3 and stump["boosting_auc"] < 0.6
+    assert cv_auc(y, z, folds=3, seed=1)["boosting_auc"] > 0.6
+    with pytest.raises(ConfigError, match=r"study\.risk\.folds"):
+        load_study_config(overrides={"study": {"risk": {"folds": 1}}})
+
+
 def test_partial_dependence_and_map_follow_the_fit():
     z, y = simulate(1000, 5)
     fit, _ = fit_logistic(y, z, COMPONENTS)

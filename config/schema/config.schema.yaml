@@ -496,6 +496,44 @@ properties:
             uniqueItems: true
             minItems: 1
             default: [reference, adaptive]
+      risk:
+        description: >-
+          the risk model over the perturbation (skiacl.study.risk, rule risk_model): the logistic
+          fit and the cross-validated check of it by boosted trees. These settings change only
+          risk.json and its figure, never a solve
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          folds:
+            description: >-
+              stratified cross-validation folds of both AUCs (fewer when a class has fewer
+              landings). [estimate]: the common 5-fold split (Hastie, Tibshirani and Friedman
+              2009, The Elements of Statistical Learning, sec. 7.10), which at n = 200 and about
+              a third injury prone leaves about 13 injury-prone landings in each test fold
+            type: integer
+            minimum: 2
+            default: 5
+          newton_maxiter:
+            description: >-
+              at most this many Newton iterations of the logistic fit (statsmodels Logit); a
+              convergence limit, not a model choice (a well-posed fit converges in under 20)
+            type: integer
+            minimum: 1
+            default: 200
+          boosting:
+            description: >-
+              the flexible check, scikit-learn's HistGradientBoostingClassifier. [estimate]:
+              trees of depth 3 can represent interactions of up to three perturbation
+              components; learning rate 0.1 (the library's default) with 200 rounds (its default
+              100, doubled for the smaller steps a depth limit leaves)
+            type: object
+            default: {}
+            additionalProperties: false
+            properties:
+              max_depth: {type: integer, minimum: 1, default: 3, description: "depth of each tree"}
+              learning_rate: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.1, description: "shrinkage of each tree (1)"}
+              max_iter: {type: integer, minimum: 1, default: 200, description: "boosting rounds"}
   tables:
     description: Table 1 and Table 2 (Markdown and LaTeX formatting; the CSV files keep full numbers).
     type: object

@@ -21,6 +21,7 @@ rule risk_model:
     params:
         confidence=study_value("confidence"),
         seed=study_value("seed"),
+        settings=lambda w: canonical(vcfg(w)["study"]["risk"]),
         dpi=figure_value("dpi"),
         synthetic=SYNTHETIC,
     log:

@@ -9,4 +9,5 @@ with job_environment(snakemake.log[0], snakemake.threads) as log:
 
     run_risk_model(snakemake.input.classification, snakemake.input.recording, snakemake.output.json,
                    snakemake.output.pdf, snakemake.output.caption, confidence=snakemake.params.confidence,
-                   seed=snakemake.params.seed, dpi=snakemake.params.dpi, log=log)
+                   seed=snakemake.params.seed, settings=snakemake.params.settings,
+                   dpi=snakemake.params.dpi, log=log)

@@ -21,12 +21,12 @@ def _print(msg: str) -> None:
 
 
 def run_risk_model(classification_csv, recording_json, out_json, out_pdf, caption_txt, *, confidence: float,
-                   seed: int, dpi: int = 150, log: Log = _print) -> dict:
+                   seed: int, settings: Mapping | None = None, dpi: int = 150, log: Log = _print) -> dict:
     """Fit the risk model (:func:`skiacl.study.risk.risk_analysis`, cross-validation folds from
-    ``seed``) to one variant's classification; write risk.json and its figure with caption."""
+    ``seed``; ``settings``: the config's ``study.risk``) to one variant's classification; write risk.json and its figure with caption."""
     df = read_classification(classification_csv)
     synthetic, note = figure_context(recording_json)
-    risk = risk_analysis(df, confidence=float(confidence), seed=int(seed))
+    risk = risk_analysis(df, confidence=float(confidence), seed=int(seed), settings=settings)
     risk["synthetic_recording"] = synthetic
     write_json(out_json, risk)
     blk = risk["all"]

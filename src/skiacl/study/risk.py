@@ -24,12 +24,16 @@ from typing import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from ..config.schema import section_defaults
+from ..config.study import STUDY_SCHEMA_FILE
 from ..ocp.settings import POSTURE
 
 __all__ = ["COMPONENTS", "LogisticFit", "standardise", "fit_logistic", "cv_auc", "probability_map",
            "partial_dependence", "risk_analysis"]
 
 COMPONENTS = tuple(f"eps_{p}" for p in POSTURE)
+#: ``study.risk`` as config/schema/config.schema.yaml fills it in (folds, Newton iterations, trees).
+RISK_DEFAULTS = section_defaults(STUDY_SCHEMA_FILE, "study", "risk")
 
 
 def standardise(df: pd.DataFrame, columns: Sequence[str] = COMPONENTS) -> tuple[np.ndarray, np.ndarray]:
@@ -60,12 +64,12 @@ class LogisticFit:
         return 1.0 / (1.0 + np.exp(-self.linear(z)))
 
 
-def _logit(y: np.ndarray, z: np.ndarray):
+def _logit(y: np.ndarray, z: np.ndarray, maxiter: int):
     import statsmodels.api as sm
     X = sm.add_constant(np.asarray(z, float), has_constant="add")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # convergence / separation warnings: recorded in `converged`
-        res = sm.Logit(np.asarray(y, float), X).fit(disp=0, maxiter=200, method="newton")
+        res = sm.Logit(np.asarray(y, float), X).fit(disp=0, maxiter=maxiter, method="newton")
     return res
 
 
@@ -75,20 +79,21 @@ def _num(v: float) -> float | None:
     return v if np.isfinite(v) else None
 
 
-def fit_logistic(y: np.ndarray, z: np.ndarray, names: Sequence[str], confidence: float = 0.95) -> tuple[LogisticFit, list]:
-    """Fit logit P(y) = b0 + z b. Returns the fit and, per component, a dict: name, coef (per SD),
-    se, odds_ratio, or_ci_low, or_ci_high (Wald, ``confidence``), lr_chi2 and lr_pvalue (the model
-    without the component, chi-square 1 df)."""
+def fit_logistic(y: np.ndarray, z: np.ndarray, names: Sequence[str], confidence: float = 0.95, *,
+                 maxiter: int = RISK_DEFAULTS["newton_maxiter"]) -> tuple[LogisticFit, list]:
+    """Fit logit P(y) = b0 + z b (at most ``maxiter`` Newton iterations). Returns the fit and, per
+    component, a dict: name, coef (per SD), se, odds_ratio, or_ci_low, or_ci_high (Wald,
+    ``confidence``), lr_chi2 and lr_pvalue (the model without the component, chi-square 1 df)."""
     from scipy import stats
     y, z = np.asarray(y, float), np.asarray(z, float)
-    res = _logit(y, z)
+    res = _logit(y, z, maxiter)
     conv = bool(res.mle_retvals.get("converged", False))
     fit = LogisticFit(names, res.params, res.cov_params(), res.llf, y.size, conv)
     q = stats.norm.ppf(0.5 + confidence / 2)
     se = np.sqrt(np.diag(fit.cov))
     rows = []
     for j, name in enumerate(names):
-        reduced = _logit(y, np.delete(z, j, axis=1))
+        reduced = _logit(y, np.delete(z, j, axis=1), maxiter)
         chi2 = max(0.0, 2.0 * (fit.llf - reduced.llf))
         b, s = fit.params[j + 1], se[j + 1]
         with np.errstate(over="ignore", invalid="ignore"):
@@ -98,10 +103,13 @@ def fit_logistic(y: np.ndarray, z: np.ndarray, names: Sequence[str], confidence:
     return fit, rows
 
 
-def cv_auc(y: np.ndarray, z: np.ndarray, *, folds: int = 5, seed: int = 0) -> dict:
+def cv_auc(y: np.ndarray, z: np.ndarray, *, folds: int = RISK_DEFAULTS["folds"], seed: int = 0,
+           boosting: Mapping | None = None) -> dict:
     """Out-of-fold AUC of the logistic model and of gradient-boosted trees on the same stratified
-    folds (scikit-learn; ``seed`` fixes the folds and the trees). Fewer folds when a class has
-    fewer landings than ``folds``; None when a class has fewer than 2."""
+    folds (scikit-learn; ``seed`` fixes the folds and the trees; ``boosting``: max_depth,
+    learning_rate, max_iter of the trees, default ``study.risk.boosting``). Fewer folds when a
+    class has fewer landings than ``folds``; None when a class has fewer than 2."""
+    trees = {**RISK_DEFAULTS["boosting"], **(boosting or {})}
     from sklearn.ensemble import HistGradientBoostingClassifier
     from sklearn.linear_model import LogisticRegression
     from sklearn.metrics import roc_auc_score
@@ -115,7 +123,8 @@ def cv_auc(y: np.ndarray, z: np.ndarray, *, folds: int = 5, seed: int = 0) -> di
     for tr, te in cv.split(z, y):
         lr = LogisticRegression(C=np.inf, max_iter=1000).fit(z[tr], y[tr])  # unpenalised, as the fit
         p_log[te] = lr.predict_proba(z[te])[:, 1]
-        gb = HistGradientBoostingClassifier(max_depth=3, learning_rate=0.1, max_iter=200, random_state=seed)
+        gb = HistGradientBoostingClassifier(max_depth=int(trees["max_depth"]), learning_rate=float(trees["learning_rate"]),
+                                            max_iter=int(trees["max_iter"]), random_state=seed)
         p_gb[te] = gb.fit(z[tr], y[tr]).predict_proba(z[te])[:, 1]
     return {"folds": k, "logistic_auc": float(roc_auc_score(y, p_log)), "boosting_auc": float(roc_auc_score(y, p_gb))}
 
@@ -144,15 +153,15 @@ def partial_dependence(fit: LogisticFit, i: int, grid: np.ndarray, confidence: f
     return sig(eta), sig(eta - q * se), sig(eta + q * se)
 
 
-def _one_fit(df: pd.DataFrame, confidence: float, seed: int) -> dict:
+def _one_fit(df: pd.DataFrame, confidence: float, seed: int, settings: Mapping) -> dict:
     y = df["injury_prone"].to_numpy(bool)
     out: dict = {"n": int(len(df)), "n_injury_prone": int(y.sum())}
     if y.sum() < 2 or (~y).sum() < 2:
         out["status"] = "not fitted: fewer than 2 landings in a class"
         return out
     z, sd = standardise(df)
-    fit, rows = fit_logistic(y, z, COMPONENTS, confidence)
-    out["cv"] = cv_auc(y, z, seed=seed)
+    fit, rows = fit_logistic(y, z, COMPONENTS, confidence, maxiter=int(settings["newton_maxiter"]))
+    out["cv"] = cv_auc(y, z, folds=int(settings["folds"]), seed=seed, boosting=settings["boosting"])
     if not fit.converged:  # (quasi-)separation: the maximum-likelihood estimate does not exist
         out["status"] = ("not estimable: the fit does not converge (the classes are separated by a combination "
                          "of the components, typical of few landings per component)")
@@ -166,12 +175,16 @@ def _one_fit(df: pd.DataFrame, confidence: float, seed: int) -> dict:
     return out
 
 
-def risk_analysis(classification: pd.DataFrame, *, confidence: float = 0.95, seed: int = 0) -> dict:
+def risk_analysis(classification: pd.DataFrame, *, confidence: float = 0.95, seed: int = 0,
+                  settings: Mapping | None = None) -> dict:
     """The risk model of one study (its classification table): fitted on every included landing
-    (``all``) and without the numerically uncertain ones (``without_uncertain``)."""
+    (``all``) and without the numerically uncertain ones (``without_uncertain``); ``settings``
+    is the config's ``study.risk`` (default its schema defaults)."""
+    s = {**RISK_DEFAULTS, **(settings or {})}
+    s["boosting"] = {**RISK_DEFAULTS["boosting"], **(s.get("boosting") or {})}
     inc = classification[classification["included"].astype(bool)]
     unc = inc["numerically_uncertain"].astype(bool) if "numerically_uncertain" in inc else \
         pd.Series(False, index=inc.index)
-    return {"components": list(COMPONENTS), "confidence": float(confidence), "cv_seed": int(seed),
+    return {"components": list(COMPONENTS), "confidence": float(confidence), "cv_seed": int(seed), "settings": s,
             "n_uncertain": int(unc.sum()), "uncertain_indices": inc.loc[unc, "index"].astype(int).tolist(),
-            "all": _one_fit(inc, confidence, seed), "without_uncertain": _one_fit(inc[~unc], confidence, seed)}
+            "all": _one_fit(inc, confidence, seed, s), "without_uncertain": _one_fit(inc[~unc], confidence, seed, s)}
