@@ -81,14 +81,6 @@ def landing_height(model: SkierModel, X: np.ndarray, t: np.ndarray, t_igc: float
             "landing_height_slope_normal_m": vn ** 2 / (2.0 * model.g * np.cos(model.slope))}
 
 
-def _ski_flat_hip_y(model: SkierModel, q: np.ndarray) -> float:
-    """Hip height (m) that puts the lowest ski point of posture ``q`` on the snow surface."""
-    x = np.zeros(model.nx)
-    x[:model.nq] = q
-    x[1] = 0.0
-    return -float(np.min(np.array(model.points(x))[1, :]))
-
-
 def lowest_ski_point(model: SkierModel, X: np.ndarray) -> np.ndarray:
     """Lowest y (m) of the ski points at every state column of X, as a (1, K) array."""
     P = np.array(model.points.map(X.shape[1])(X))  # (2, P*K), points of each column side by side
