@@ -33,6 +33,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(OUT / "sensitivity.json"))
     args = ap.parse_args(argv)
     from skiacl.config.provenance import provenance
+    from skiacl.figures.captions import SYNTHETIC_NOTE
     from skiacl.figures.sensitivity import fig_tornado
     from skiacl.study.sensitivity import run_sensitivity
     from solve import _load
@@ -49,7 +50,7 @@ def main(argv=None) -> int:
               f"{r['high']['value']} -> {r['high'].get('max', float('nan')):.0f} N (swing {r['swing_n']:.0f} N)")
     save_json(res, args.out)
     synthetic = bool(ref.data.meta.get("synthetic", True))
-    note = "SYNTHETIC demonstration recording" if synthetic else ""
+    note = SYNTHETIC_NOTE if synthetic else ""
     fig_tornado(res, caption_note=note, out=Path(args.out).with_suffix(".png"))
     print(f"wrote {args.out} and {Path(args.out).with_suffix('.png')}")
     return 0

@@ -11,11 +11,13 @@ from typing import Mapping
 import numpy as np
 import pandas as pd
 
-__all__ = ["SYNTHETIC", "mark_synthetic", "caption", "CAPTION_KINDS", "convergence_caption", "risk_caption",
+__all__ = ["SYNTHETIC", "SYNTHETIC_NOTE", "mark_synthetic", "caption", "CAPTION_KINDS", "convergence_caption", "risk_caption",
            "paired_caption", "component_label", "format_or_na"]
 
 SYNTHETIC = ("SYNTHETIC DEMONSTRATION: computed from a synthetic landing recording, not from measured "
              "data; the numbers say nothing about real skiers. ")
+#: The short note in a corner of every figure of a synthetic recording.
+SYNTHETIC_NOTE = "SYNTHETIC demonstration recording"
 
 
 def mark_synthetic(text: str, synthetic: bool) -> str:

@@ -10,8 +10,8 @@ from ..fileio import write_text_atomic
 from ..figures import animate as A
 from ..figures.captions import caption
 from ..model import SkierModel
-from .environment import Log, figure_context, read_json, stamp
-from .figures import finite
+from .environment import Log, read_json, stamp
+from .figures import figure_context, finite
 
 __all__ = ["run_animation"]
 

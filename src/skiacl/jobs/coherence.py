@@ -6,15 +6,15 @@ from __future__ import annotations
 from typing import Mapping
 
 from ..figures.acl import dominant_knee, fig_acl_decomposition
-from ..figures.captions import mark_synthetic
+from ..figures.captions import SYNTHETIC_NOTE, mark_synthetic
 from ..figures.sensitivity import fig_tornado
 from ..model import SkierModel
 from ..model.acl import SHEAR_TERMS, peak_breakdown, trajectory_terms
 from ..ocp.io import load_reference
 from ..study.coherence import coherence, coherence_lines
 from ..study.store import read_landings, read_trajectory
-from .environment import SYNTHETIC_NOTE, Log, figure_context, read_json, stamp, write_json
-from .figures import save_outputs
+from .environment import Log, read_json, stamp, write_json
+from .figures import figure_context, save_outputs
 
 __all__ = ["run_coherence", "run_fig_acl_decomposition", "run_fig_sensitivity"]
 

@@ -17,14 +17,13 @@ from typing import Any, Callable, Iterator
 
 from ..fileio import write_json_atomic, write_text_atomic
 
-__all__ = ["THREAD_VARIABLES", "SYNTHETIC_NOTE", "Log", "limit_threads", "stamp", "job_environment",
-           "read_json", "write_json", "write_csv", "figure_context"]
+__all__ = ["THREAD_VARIABLES", "Log", "limit_threads", "stamp", "job_environment", "read_json", "write_json",
+           "write_csv"]
 
 Log = Callable[[str], None]
 
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "GOTO_NUM_THREADS",
                     "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
-SYNTHETIC_NOTE = "SYNTHETIC demonstration recording"
 
 
 def limit_threads(n: int = 1) -> None:
@@ -94,9 +93,3 @@ def write_csv(frame, out_csv: str | os.PathLike) -> None:
     """Write a DataFrame as CSV at full float precision, atomically (:mod:`skiacl.fileio`)."""
     write_text_atomic(out_csv, frame.to_csv(index=False, float_format="%.17g"))
 
-
-def figure_context(recording_json) -> tuple[bool, str]:
-    """``(synthetic, note)`` for a figure from the recording summary: the recording's synthetic
-    flag and the note every figure of a synthetic recording carries (:data:`SYNTHETIC_NOTE`)."""
-    synthetic = bool(read_json(recording_json).get("synthetic", False))
-    return synthetic, (SYNTHETIC_NOTE if synthetic else "")

@@ -14,7 +14,7 @@ import numpy as np
 from ..data import load_validated
 from ..fileio import write_text_atomic
 from ..figures.animate import state_at
-from ..figures.captions import caption, convergence_caption
+from ..figures.captions import SYNTHETIC_NOTE, caption, convergence_caption
 from ..figures.convergence import fig_convergence
 from ..figures.kit import save_figure
 from ..figures.model import fig_model
@@ -28,11 +28,18 @@ from ..study.convergence import running_fraction
 from ..study.posture import points_at_posture
 from ..study.store import read_landings, read_trajectory
 from .analysis import read_classification
-from .environment import Log, figure_context, read_json, stamp
+from .environment import Log, read_json, stamp
 
 __all__ = ["save_outputs", "finite", "run_fig_model", "run_fig_peak_histograms", "run_fig_posture_boxplots",
            "medoid_caption_numbers", "medoid_panels", "run_fig_medoid_stick_figures", "reference_acl_figure",
            "run_fig_reference_acl", "run_fig_convergence"]
+
+
+def figure_context(recording_json) -> tuple[bool, str]:
+    """``(synthetic, note)`` for a figure from the recording summary: the recording's synthetic
+    flag and the note every figure of a synthetic recording carries (:data:`SYNTHETIC_NOTE`)."""
+    synthetic = bool(read_json(recording_json).get("synthetic", False))
+    return synthetic, (SYNTHETIC_NOTE if synthetic else "")
 
 
 def save_outputs(fig, out_pdf: str | os.PathLike, caption_txt: str | os.PathLike, text: str, dpi: int,

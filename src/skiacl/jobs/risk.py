@@ -10,18 +10,14 @@ from ..figures.risk import fig_paired, fig_risk
 from ..study.paired import compare_variants
 from ..study.risk import risk_analysis
 from .analysis import read_classification
-from .environment import Log, figure_context, write_json
-from .figures import save_outputs
+from .environment import Log, stamp, write_json
+from .figures import figure_context, save_outputs
 
 __all__ = ["run_risk_model", "run_compare_variants"]
 
 
-def _print(msg: str) -> None:
-    print(msg, flush=True)
-
-
 def run_risk_model(classification_csv, recording_json, out_json, out_pdf, caption_txt, *, confidence: float,
-                   seed: int, settings: Mapping | None = None, dpi: int = 150, log: Log = _print) -> dict:
+                   seed: int, settings: Mapping | None = None, dpi: int = 150, log: Log = stamp) -> dict:
     """Fit the risk model (:func:`skiacl.study.risk.risk_analysis`, cross-validation folds from
     ``seed``; ``settings``: the config's ``study.risk``) to one variant's classification; write risk.json and its figure with caption."""
     df = read_classification(classification_csv)
@@ -44,7 +40,7 @@ def run_risk_model(classification_csv, recording_json, out_json, out_pdf, captio
 
 def run_compare_variants(classification_csvs: Sequence[str | os.PathLike], variants: Sequence[str],
                          thresholds: Mapping[str, float], recording_json, out_json, out_pdf, caption_txt, *,
-                         noise_floor: str | None, confidence: float, dpi: int = 150, log: Log = _print) -> dict:
+                         noise_floor: str | None, confidence: float, dpi: int = 150, log: Log = stamp) -> dict:
     """Compare every sweep variant with base, landing by landing
     (:func:`skiacl.study.paired.compare_variants`); write paired.json and its figure."""
     if list(variants)[:1] != ["base"] or len(variants) != len(classification_csvs):

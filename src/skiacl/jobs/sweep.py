@@ -10,8 +10,8 @@ from ..figures.captions import caption
 from ..figures.study import fig_sweep
 from ..study.classify import sweep_table
 from ..study.stats import to_markdown
-from .environment import Log, figure_context, read_json, stamp
-from .figures import save_outputs
+from .environment import Log, read_json, stamp
+from .figures import figure_context, save_outputs
 
 __all__ = ["run_sweep"]
 
