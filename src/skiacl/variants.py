@@ -18,7 +18,7 @@ from .config import VARIANT_KEYS, canonical, canonical_json, config_hash, deep_m
 from .data import RecordingError, load_recording
 
 __all__ = ["variant_configs", "shard_ranges", "OP_PER_ONLY",
-           "reference_config", "shard_config", "certify_config", "model_hash", "solve_sources",
+           "reference_config", "shard_config", "certify_config", "model_hash", "all_solve_sources", "solve_sources",
            "recording_window", "recording_options", "load_configured_recording", "check_recordings",
            "recording_is_synthetic"]
 
@@ -108,6 +108,21 @@ def _first_with_same(variants: Mapping, key: Mapping, name: str):
     return next(v for v in variants if key[v] == key[name])
 
 
+def all_solve_sources(variants: Mapping[str, Mapping], *, model_hashes: Mapping[str, str] | None = None,
+                      version: str = __version__) -> dict[str, dict]:
+    """:func:`solve_sources` of every variant, {name: sources}, each hash computed once."""
+    hashes = dict(model_hashes) if model_hashes is not None else {v: model_hash(c) for v, c in variants.items()}
+    shard = {v: config_hash(shard_config(c, hashes[v], version)) for v, c in variants.items()}
+    ref = {v: config_hash(reference_config(c, hashes[v], version)) for v, c in variants.items()}
+    cert = {v: certify_config(c, hashes[v], version, shard_hash=shard[v]) for v, c in variants.items()}
+    solves = {v: _first_with_same(variants, shard, v) for v in variants}
+    landing_key = {v: (solves[v], config_hash(cert[v]) if cert[v] else None) for v in variants}
+    return {v: {"reference": _first_with_same(variants, ref, v), "solves": solves[v],
+                "landings": _first_with_same(variants, landing_key, v),
+                "model_hash": hashes[v], "reference_hash": ref[v], "shard_hash": shard[v], "certify": cert[v]}
+            for v in variants}
+
+
 def solve_sources(variants: Mapping[str, Mapping], name: str, *, model_hashes: Mapping[str, str] | None = None,
                   version: str = __version__) -> dict:
     """Which variant's results variant ``name`` reuses, and the hashes that decide it.
@@ -123,16 +138,7 @@ def solve_sources(variants: Mapping[str, Mapping], name: str, *, model_hashes: M
     Returns ``{"reference", "solves", "landings"}`` (variant names) plus ``model_hash``,
     ``reference_hash``, ``shard_hash`` and ``certify`` (:func:`certify_config`) of ``name`` itself. ``model_hashes``
     ({variant: :func:`model_hash`}) saves recomputing them when the caller has them."""
-    hashes = dict(model_hashes) if model_hashes is not None else {v: model_hash(c) for v, c in variants.items()}
-    shard = {v: config_hash(shard_config(c, hashes[v], version)) for v, c in variants.items()}
-    ref = {v: config_hash(reference_config(c, hashes[v], version)) for v, c in variants.items()}
-    cert = {v: certify_config(c, hashes[v], version, shard_hash=shard[v]) for v, c in variants.items()}
-    solves = {v: _first_with_same(variants, shard, v) for v in variants}
-    landing_key = {v: (solves[v], config_hash(cert[v]) if cert[v] else None) for v in variants}
-    return {"reference": _first_with_same(variants, ref, name), "solves": solves[name],
-            "landings": _first_with_same(variants, landing_key, name),
-            "model_hash": hashes[name], "reference_hash": ref[name], "shard_hash": shard[name],
-            "certify": cert[name]}
+    return all_solve_sources(variants, model_hashes=model_hashes, version=version)[name]
 
 
 # ----------------------------------------------------------------------------- the recording

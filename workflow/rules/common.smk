@@ -65,8 +65,7 @@ NOISE_FLOOR = _NOISE[0] if _NOISE else None
 # `skiacl solve-landing`): SOLVE_SOURCE[v] the variant whose results/<v>/shards/ it uses (same OP_per
 # solves), LANDINGS_SOURCE[v] the one whose landings.h5 it analyses (same solves and certification),
 # REF_SOURCE[v] the one whose OP_ref it uses. CERTIFY[v]: its certify job's params (None: off).
-SOURCES = {v: variants.solve_sources(VARIANTS, v, model_hashes=MODEL_HASHES, version=SKIACL_VERSION)
-           for v in VARIANTS}
+SOURCES = variants.all_solve_sources(VARIANTS, model_hashes=MODEL_HASHES, version=SKIACL_VERSION)
 SOLVE_SOURCE = {v: s["solves"] for v, s in SOURCES.items()}
 LANDINGS_SOURCE = {v: s["landings"] for v, s in SOURCES.items()}
 REF_SOURCE = {v: s["reference"] for v, s in SOURCES.items()}
