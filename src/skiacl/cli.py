@@ -212,6 +212,19 @@ def cmd_solve_landing(args) -> int:
     return 0 if res.record.ok else 3
 
 
+def cmd_progress(args) -> int:
+    """Print (and with --json write) the interim state of a running study or sweep."""
+    from .config import load_workflow_config
+    from .fileio import write_json_atomic
+    from .jobs.progress import progress_lines, study_progress
+    cfg = load_workflow_config(args.config or (), base=args.base_config)
+    p = study_progress(cfg, args.results, log=lambda m: None)
+    print("\n".join(progress_lines(p)), flush=True)
+    if args.json:
+        write_json_atomic(args.json, p, nan_as_null=True)
+    return 0
+
+
 def cmd_animate(args) -> int:
     """Animate the reference, OP_per(0) or one landing of a finished study (GIF, or MP4 with ffmpeg)."""
     from .jobs.environment import limit_threads
@@ -287,6 +300,15 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--print-level", type=int, default=5, choices=range(0, 13), metavar="0..12",
                    help="IPOPT print_level (default 5: the iteration log)")
     c.set_defaults(func=cmd_solve_landing)
+    g = sub.add_parser("progress", help="interim state of a running study or sweep: finished shards, the "
+                                        "injury-prone fraction so far, paired comparisons over the landings "
+                                        "finished in every variant (reads the results; writes only --json)")
+    g.add_argument("--config", nargs="+", default=None, metavar="FILE",
+                   help="config file(s) merged over config/config.yaml, as with snakemake --configfile")
+    g.add_argument("--base-config", default="config/config.yaml", help=argparse.SUPPRESS)
+    g.add_argument("--results", default="results", type=Path, help="the workflow's results directory")
+    g.add_argument("--json", default=None, type=Path, help="also write the report as JSON to this file")
+    g.set_defaults(func=cmd_progress)
     n = sub.add_parser("animate", help="animate the reference, OP_per(0) or a landing of a finished study")
     n.add_argument("which", choices=("reference", "op_per_0", "landing", "medoid_injury_prone",
                                      "medoid_non_injury_prone"))

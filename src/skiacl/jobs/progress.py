@@ -1,0 +1,137 @@
+"""An interim look at a study or sweep that is still running (``skiacl progress``): which shards
+are finished, the injury-prone fraction of the landings finished so far, and the paired
+comparison of the variants over the landings finished in all of them.
+
+Not a rule of the workflow: it reads the shard files the workflow has written so far and writes
+nothing under ``results/`` unless asked (``--json``). A shard counts as finished when its final
+file exists (the certified shard when the variant certifies, else the solved shard) and its
+provenance says it belongs to this config (its ``config_hash`` and, when certified, its
+``certify_config_hash``); a file of another config is reported as stale and left out.
+
+Why an interim estimate is fair: landing i's perturbation is drawn from its own seed, independent
+of every other landing and of the order the shards run in, so the landings of the finished
+shards are a random sample of the study's perturbation distribution. Their fraction and its
+Clopper-Pearson interval, and the paired tests over them, are valid for that smaller sample; the
+intervals only narrow as shards finish. Every output says ``interim`` until the study is complete.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Mapping
+
+import pandas as pd
+
+from ..config import config_hash
+from ..study.classify import classify, summary
+from ..study.paired import compare_variants
+from ..study.store import read_landings, read_provenance
+from ..variants import all_solve_sources, shard_ranges, variant_configs
+from .environment import Log, stamp
+
+__all__ = ["shard_files", "finished_landings", "study_progress", "progress_lines"]
+
+
+def shard_files(name: str, cfg: Mapping, sources: Mapping, results: Path) -> list[Path]:
+    """The final shard file of each of variant ``name``'s shards, in shard order: its certified
+    shards when it certifies, else the shards of its solve source (as the merge reads them)."""
+    k = range(len(shard_ranges(cfg["study"]["n"], cfg["study"]["shard_size"])))
+    if sources[name]["certify"]:
+        return [results / name / "certified" / f"shard_{i}.h5" for i in k]
+    return [results / sources[name]["solves"] / "shards" / f"shard_{i}.h5" for i in k]
+
+
+def _belongs(path: Path, shard_hash: str, certify: Mapping | None) -> bool:
+    """Whether the shard file's provenance says it was solved (and certified) with this config."""
+    prov = read_provenance(path)
+    if prov.get("config_hash") != shard_hash:
+        return False
+    return certify is None or prov.get("certify_config_hash") == config_hash(certify)
+
+
+def finished_landings(name: str, cfg: Mapping, sources: Mapping, results: Path) -> tuple[pd.DataFrame | None, dict]:
+    """The landing table (as :func:`skiacl.study.store.read_landings`) of variant ``name``'s
+    finished shards, or None if none is finished, and the shards' state: ``finished``, ``stale``
+    (a file of another config), ``solved_not_certified`` and ``missing`` shard numbers."""
+    src = sources[name]
+    files = shard_files(name, cfg, sources, results)
+    state: dict = {"n_shards": len(files), "finished": [], "stale": [], "solved_not_certified": [], "missing": []}
+    frames = []
+    for k, p in enumerate(files):
+        if p.exists():
+            if _belongs(p, src["shard_hash"], src["certify"]):
+                state["finished"].append(k)
+                frames.append(read_landings(p))
+            else:
+                state["stale"].append(k)
+        elif src["certify"] and (results / src["solves"] / "shards" / f"shard_{k}.h5").exists():
+            state["solved_not_certified"].append(k)
+        else:
+            state["missing"].append(k)
+    return (pd.concat(frames, ignore_index=True) if frames else None), state
+
+
+def study_progress(config: Mapping, results: str | os.PathLike = "results", *, log: Log = stamp) -> dict:
+    """The interim state of every variant of the validated workflow ``config`` (module
+    docstring): per variant its shards' state and :func:`skiacl.study.classify.summary` of the
+    finished landings; with two or more variants, :func:`skiacl.study.paired.compare_variants`
+    over the landings finished in every variant (``paired``; None before base and one variant
+    share a finished landing)."""
+    results = Path(results)
+    variants = variant_configs(config)
+    sources = all_solve_sources(variants)
+    out: dict = {"interim": True, "variants": {}, "paired": None}
+    tables = {}
+    for name, cfg in variants.items():
+        df, state = finished_landings(name, cfg, sources, results)
+        st = cfg["study"]
+        entry = {"n": int(st["n"]), **state, "summary": None}
+        if df is not None:
+            entry["summary"] = summary(df, st["threshold"], st["confidence"])
+            tables[name] = classify(df, st["threshold"])
+        out["variants"][name] = entry
+        log(f"{name}: {len(state['finished'])} of {state['n_shards']} shards finished"
+            + (f", {entry['summary']['n_total']} landings" if df is not None else ""))
+    out["interim"] = not all(len(v["finished"]) == v["n_shards"] for v in out["variants"].values())
+    if "base" in tables and len(tables) > 1:
+        common = set.intersection(*(set(t["index"].astype(int)) for t in tables.values()))
+        if common:
+            sub = {v: t[t["index"].astype(int).isin(common)] for v, t in tables.items()}
+            noise = next((n for n, s in (config.get("sweep") or {}).items() if s.get("noise_floor") and n in sub), None)
+            out["paired"] = compare_variants(sub, noise_floor=noise, confidence=float(config["study"]["confidence"]))
+            out["paired"]["indices"] = sorted(int(i) for i in common)
+    return out
+
+
+def _pct(x, signed: bool = False) -> str:
+    """A fraction as a percentage with one decimal ("n/a" for None or NaN)."""
+    return "n/a" if x is None or x != x else (f"{100 * x:+.1f} %" if signed else f"{100 * x:.1f} %")
+
+
+def progress_lines(p: Mapping) -> list[str]:
+    """A short text report of :func:`study_progress`'s result."""
+    head = "INTERIM (the study is not finished): " if p["interim"] else "complete: "
+    lines = [head + "landings of the finished shards only; intervals narrow as shards finish"]
+    for name, v in p["variants"].items():
+        s = v["summary"]
+        extra = "".join(f", {k.replace('_', ' ')} {v[k]}" for k in ("stale", "solved_not_certified") if v[k])
+        if s is None:
+            lines.append(f"{name}: 0 of {v['n_shards']} shards finished{extra}")
+            continue
+        lines.append(f"{name}: {len(v['finished'])} of {v['n_shards']} shards finished ({s['n_total']} of {v['n']} "
+                     f"landings, {s['n_failed']} failed){extra}; {s['n_injury_prone']} of {s['n_included']} injury "
+                     f"prone, {_pct(s['fraction'])} ({_pct(s['ci_low'])} to {_pct(s['ci_high'])})")
+    if p["paired"]:
+        lines.append(f"paired over the {len(p['paired']['indices'])} landings finished in every variant:")
+        for name, r in p["paired"]["variants"].items():
+            d = r["peak_difference"]
+            hl = "n/a" if d.get("hl_shift") is None else \
+                f"{d['hl_shift']:+.0f} N ({d['hl_ci_low']:+.0f} to {d['hl_ci_high']:+.0f})"
+            line = (f"  {name} vs base: {r['n_paired']} paired; became injury prone {len(r['became_injury_prone'])}, "
+                    f"ceased {len(r['became_non_injury_prone'])} (McNemar exact p {r['mcnemar_exact_pvalue']:.3g}); "
+                    f"fraction difference {_pct(r['fraction_difference'], True)} "
+                    f"({_pct(r['fraction_difference_ci_low'], True)} to {_pct(r['fraction_difference_ci_high'], True)}); peak shift (Hodges-Lehmann) {hl}")
+            if "above_noise_floor" in r:
+                line += f"; above the noise floor: {r['above_noise_floor']} (p {r['noise_abs_change_pvalue']:.3g})"
+            lines.append(line)
+    return lines

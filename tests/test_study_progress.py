@@ -1,0 +1,103 @@
+"""The interim report of a running study or sweep (skiacl.jobs.progress, ``skiacl progress``) on
+fake shard files: which shards count as finished, and that its numbers are those of the finished
+landings only."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+import yaml
+
+from skiacl.config import config_hash, load_workflow_config
+from skiacl.jobs.progress import study_progress
+from skiacl.study.classify import classify, summary
+from skiacl.study.paired import compare_pair
+from skiacl.study.store import read_landings, write_shard
+from skiacl.variants import all_solve_sources, variant_configs
+from study_fakes import fake_result
+
+SWEEP = {"study": {"n": 6, "shard_size": 2},
+         "sweep": {"noise": {"description": "another MUMPS ordering", "ocp": {"ipopt_per": {"mumps_pivot_order": 0}},
+                             "noise_floor": True}}}
+
+
+@pytest.fixture
+def study(tmp_path):
+    """A sweep config (base and a noise-floor variant, n = 6 in shards of 2) and its sources."""
+    path = tmp_path / "sweep.yaml"
+    path.write_text(yaml.safe_dump(SWEEP))
+    cfg = load_workflow_config([path])
+    return path, cfg, all_solve_sources(variant_configs(cfg))
+
+
+def _write(results, variant, k, sources, seed, *, shard_hash=None):
+    """Shard k (landings 2k, 2k + 1) of ``variant`` as its final file, with the provenance the
+    workflow gives it (``shard_hash`` overrides the config hash, to make a stale file)."""
+    src = sources[variant]
+    prov = {"config": "{}", "config_hash": shard_hash or src["shard_hash"], "root_seed": 1}
+    sub = "shards"
+    if src["certify"]:
+        prov["certify_config_hash"] = config_hash(src["certify"])
+        sub = "certified"
+    p = results / variant / sub / f"shard_{k}.h5"
+    p.parent.mkdir(parents=True, exist_ok=True)
+    return write_shard(p, [fake_result(i, seed=seed) for i in (2 * k, 2 * k + 1)], prov, index_range=(2 * k, 2 * k + 2))
+
+
+def test_only_finished_shards_of_this_config_count_and_pairs_are_common_landings(study, tmp_path):
+    _, cfg, sources = study
+    res = tmp_path / "results"
+    base = [_write(res, "base", k, sources, seed=0) for k in (0, 1)]
+    noise = [_write(res, "noise", 0, sources, seed=5)]
+    _write(res, "noise", 2, sources, seed=5, shard_hash="an-older-config")  # stale: left out
+    p = study_progress(cfg, res, log=lambda m: None)
+    assert p["interim"] is True
+    vb, vn = p["variants"]["base"], p["variants"]["noise"]
+    assert (vb["finished"], vb["missing"], vb["stale"]) == ([0, 1], [2], [])
+    assert (vn["finished"], vn["missing"], vn["stale"]) == ([0], [1], [2])
+    # the base summary is that of exactly its four finished landings
+    df = read_landings(base[0]).merge(read_landings(base[1]), how="outer")
+    thr, conf = cfg["study"]["threshold"], cfg["study"]["confidence"]
+    assert vb["summary"] == summary(df, thr, conf)
+    assert vb["summary"]["n_total"] == 4
+    # the paired comparison covers landings 0 and 1 only, and its per-landing differences are
+    # the noise variant's peaks minus base's
+    assert p["paired"]["indices"] == [0, 1]
+    r = p["paired"]["variants"]["noise"]
+    cb, cn = classify(read_landings(base[0]), thr), classify(read_landings(noise[0]), thr)
+    assert r["n_paired"] == int((cb["included"] & cn["included"]).sum())
+    for i, d in r["peak_difference_per_landing"].items():
+        want = cn.loc[cn["index"] == i, "peak_acl_max"].item() - cb.loc[cb["index"] == i, "peak_acl_max"].item()
+        assert d == pytest.approx(want, abs=1e-9)
+    assert r == compare_pair(cb, cn, confidence=conf)
+
+
+def test_a_complete_study_is_not_interim_and_the_cli_writes_the_report(study, tmp_path):
+    path, cfg, sources = study
+    res = tmp_path / "results"
+    for v, seed in (("base", 0), ("noise", 5)):
+        for k in range(3):
+            _write(res, v, k, sources, seed=seed)
+    out = tmp_path / "progress.json"
+    run = subprocess.run([sys.executable, "-m", "skiacl", "progress", "--config", str(path), "--results", str(res),
+                          "--json", str(out)], capture_output=True, text=True, check=True)
+    assert run.stdout.startswith("complete:")
+    p = json.loads(out.read_text())
+    assert p["interim"] is False and p["paired"]["indices"] == list(range(6))
+    sub = "certified" if sources["base"]["certify"] else "shards"
+    df = pd.concat([read_landings(res / "base" / sub / f"shard_{k}.h5") for k in range(3)], ignore_index=True)
+    want = summary(df, cfg["study"]["threshold"], cfg["study"]["confidence"])
+    got = p["variants"]["base"]["summary"]
+    assert (got["n_total"], got["n_included"], got["n_injury_prone"]) == \
+        (6, want["n_included"], want["n_injury_prone"])
+    assert got["ci_low"] == pytest.approx(want["ci_low"]) and got["ci_high"] == pytest.approx(want["ci_high"])
+
+
+def test_before_any_shard_there_is_no_summary_and_no_pair(study, tmp_path):
+    _, cfg, _ = study
+    p = study_progress(cfg, tmp_path / "nothing", log=lambda m: None)
+    assert p["interim"] is True and p["paired"] is None
+    assert all(v["summary"] is None and v["missing"] == [0, 1, 2] for v in p["variants"].values())
