@@ -11,7 +11,8 @@ import pandas as pd
 import pytest
 import yaml
 
-from skiacl.config import config_hash, load_workflow_config
+from skiacl.config import load_workflow_config
+from skiacl.jobs.montecarlo import certify_provenance
 from skiacl.jobs.progress import study_progress
 from skiacl.study.classify import classify, summary
 from skiacl.study.paired import compare_pair
@@ -40,7 +41,7 @@ def _write(results, variant, k, sources, seed, *, shard_hash=None):
     prov = {"config": "{}", "config_hash": shard_hash or src["shard_hash"], "root_seed": 1}
     sub = "shards"
     if src["certify"]:
-        prov["certify_config_hash"] = config_hash(src["certify"])
+        prov.update(certify_provenance(src["certify"]["certify"]))  # as run_certify writes it
         sub = "certified"
     p = results / variant / sub / f"shard_{k}.h5"
     p.parent.mkdir(parents=True, exist_ok=True)

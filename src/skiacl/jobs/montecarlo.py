@@ -29,7 +29,8 @@ from ..study.store import content_hash, merge_shards, read_landings, read_proven
 from ..variants import shard_config, shard_ranges, solve_sources, variant_configs
 from .environment import Log, stamp, write_csv
 
-__all__ = ["run_perturbations", "perturbations_for", "perturbed_problem", "run_shard", "run_certify", "run_merge",
+__all__ = ["run_perturbations", "perturbations_for", "perturbed_problem", "run_shard", "run_certify",
+           "certify_provenance", "run_merge",
            "solve_landing"]
 
 
@@ -172,13 +173,20 @@ def run_certify(shard_h5: str | os.PathLike, out_h5: str | os.PathLike, referenc
             sols = "; ".join(e for e in c.attempts if e.startswith("certify_"))
             log(f"landing {k + 1} of {len(todo)} certified (global index {b.index}): {c.choice.chosen} reported"
                 f"{f', tie {c.choice.tie}' if c.choice.tie else ''}; {time.perf_counter() - t0:.1f} s; {sols}")
-    extra = {f"certify_{k}": v for k, v in provenance(dict(certify), timestamp=False).items()}
+    extra = certify_provenance(certify)
     extra.update({"certify_n": len(todo), "certify_indices": [b.index for b in todo],
                   "certify_wall_seconds": round(time.perf_counter() - t_all, 3)})
     extra.update({(k if k.startswith("certify_") else f"certify_{k}"): v for k, v in (extra_provenance or {}).items()})
     rewrite_shard(shard_h5, out_h5, replace=replace, update=update, provenance=extra)
     log(f"wrote {out_h5}: {len(todo)} certified, {len(replace)} by another start's solution")
     return choices
+
+
+def certify_provenance(certify: Mapping) -> dict:
+    """The ``certify_*`` provenance keys a certified shard carries for the certification
+    ``certify`` (``study.certify`` with the threshold, as :func:`run_certify` takes it); its
+    ``certify_config_hash`` is what the merge and ``skiacl progress`` check."""
+    return {f"certify_{k}": v for k, v in provenance(dict(certify), timestamp=False).items()}
 
 
 def run_merge(shards: Sequence[str | os.PathLike], out_h5: str | os.PathLike, *, expected_config_hash: str,

@@ -22,12 +22,12 @@ from typing import Mapping
 
 import pandas as pd
 
-from ..config import config_hash
 from ..study.classify import classify, summary
 from ..study.paired import compare_variants
 from ..study.store import read_landings, read_provenance
 from ..variants import all_solve_sources, shard_ranges, variant_configs
 from .environment import Log, stamp
+from .montecarlo import certify_provenance
 
 __all__ = ["shard_files", "finished_landings", "study_progress", "progress_lines"]
 
@@ -42,11 +42,14 @@ def shard_files(name: str, cfg: Mapping, sources: Mapping, results: Path) -> lis
 
 
 def _belongs(path: Path, shard_hash: str, certify: Mapping | None) -> bool:
-    """Whether the shard file's provenance says it was solved (and certified) with this config."""
+    """Whether the shard file's provenance says it was solved (and certified) with this config;
+    ``certify`` is :func:`skiacl.variants.certify_config` (None: certification off)."""
     prov = read_provenance(path)
     if prov.get("config_hash") != shard_hash:
         return False
-    return certify is None or prov.get("certify_config_hash") == config_hash(certify)
+    if certify is None:
+        return True
+    return prov.get("certify_config_hash") == certify_provenance(certify["certify"])["certify_config_hash"]
 
 
 def finished_landings(name: str, cfg: Mapping, sources: Mapping, results: Path) -> tuple[pd.DataFrame | None, dict]:
