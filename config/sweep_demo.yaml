@@ -2,9 +2,11 @@
 # sweep variants, each solved on the same 200 perturbations (the seed is shared, so the
 # comparisons with base are paired landing by landing; rule compare_variants, results/sweep/paired.json).
 # Use:  snakemake --cores 2 --configfile config/sweep_demo.yaml
-# Cost: four 200-landing studies (base and three variants; the variants reuse base's OP_ref), about
-# 4 x 200 landings x 1.5-2 min of CPU plus certification (README "Running the study"): about
-# 12-14 h on 2 cores; on a cluster (profiles/slurm) the shards of all four run at once.
+# Cost (measured on this project's 2-core machine, 2026-12-18): the two references (base and
+# stiff_boot) 15 min, then about 62 min of 2 cores per 10 landings of all four variants (each
+# solved, refined and, for about 7 in 10, certified from the audit's starts): about 21 h in all.
+# On a cluster (profiles/slurm) the shards of all four run at once. `skiacl progress --config
+# config/sweep_demo.yaml` shows the interim fractions and paired comparisons while it runs.
 study:
   n: 200
   shard_size: 10
@@ -19,7 +21,8 @@ sweep:
   noise_floor:
     description: >-
       base with another fill-reducing ordering in MUMPS (mumps_pivot_order 0, AMD, instead of 2,
-      AMF): the same problem, the same answer up to rounding; its changes against base are the
-      numerical noise of a paired comparison
+      AMF): the same problem, which should have the same answer; its changes against base (other
+      rounding, and hence often another local optimum) are the numerical noise of a paired
+      comparison
     ocp: {ipopt_per: {mumps_pivot_order: 0}}
     noise_floor: true
