@@ -17,7 +17,8 @@ from . import __version__
 from .config import VARIANT_KEYS, canonical, canonical_json, config_hash, deep_merge, load_model_params
 from .data import RecordingError, load_recording
 
-__all__ = ["variant_configs", "shard_ranges", "OP_PER_ONLY",
+__all__ = ["variant_configs", "noise_floor_variant", "shard_ranges", "final_shard_paths", "certified_shard_hash",
+           "OP_PER_ONLY",
            "reference_config", "shard_config", "certify_config", "model_hash", "all_solve_sources", "solve_sources",
            "recording_window", "recording_options", "load_configured_recording", "check_recordings",
            "recording_is_synthetic"]
@@ -42,12 +43,39 @@ def variant_configs(config: Mapping) -> dict[str, dict]:
     return out
 
 
+def noise_floor_variant(config: Mapping) -> str | None:
+    """The sweep variant marked ``noise_floor: true`` (one that differs from base only in a solver
+    option that must not change the answer: the numerical noise floor of every paired
+    comparison), or None; more than one is a config error."""
+    names = [name for name, spec in (config.get("sweep") or {}).items() if spec.get("noise_floor")]
+    if len(names) > 1:
+        raise ValueError(f"config: sweep variants {names} all set noise_floor: true; expected at most one")
+    return names[0] if names else None
+
+
 def shard_ranges(n: int, size: int) -> list[tuple[int, int]]:
     """Half-open global index ranges of the shards: shard k holds [k*size, min(n, (k+1)*size))."""
     n, size = int(n), int(size)
     if n < 1 or size < 1:
         raise ValueError(f"need n >= 1 and shard_size >= 1, got n={n}, shard_size={size}")
     return [(k * size, min(n, (k + 1) * size)) for k in range((n + size - 1) // size)]
+
+
+def final_shard_paths(name: str, cfg: Mapping, sources: Mapping[str, Mapping],
+                      results: str | os.PathLike = "results") -> list[str]:
+    """The file that holds the final result of each of variant ``name``'s shards, in shard order
+    (the merge's inputs): its own certified shards when it certifies, else the shards of its
+    solve source (``sources``: :func:`all_solve_sources`)."""
+    k = range(len(shard_ranges(cfg["study"]["n"], cfg["study"]["shard_size"])))
+    if sources[name]["certify"]:
+        return [os.path.join(results, name, "certified", f"shard_{i}.h5") for i in k]
+    return [os.path.join(results, sources[name]["solves"], "shards", f"shard_{i}.h5") for i in k]
+
+
+def certified_shard_hash(certify_cfg: Mapping) -> str:
+    """The ``certify_config_hash`` a certified shard carries: the hash of the ``certify`` entry
+    of :func:`certify_config`, the mapping the certify job is given."""
+    return config_hash(dict(certify_cfg["certify"]))
 
 
 # ocp settings that concern only OP_per(eps), not OP_ref (nor touchdown and t1): left out of the

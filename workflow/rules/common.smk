@@ -55,10 +55,7 @@ SWEEP = [name for name in VARIANTS if name != "base"]
 # The sweep variant that differs from base only in a solver option that must not change the answer
 # (sweep.<name>.noise_floor): the numerical noise floor of every paired comparison (rule
 # compare_variants); at most one.
-_NOISE = [name for name, spec in (config.get("sweep") or {}).items() if spec.get("noise_floor")]
-if len(_NOISE) > 1:
-    raise ValueError(f"config: sweep variants {_NOISE} all set noise_floor: true; expected at most one")
-NOISE_FLOOR = _NOISE[0] if _NOISE else None
+NOISE_FLOOR = variants.noise_floor_variant(config)
 
 
 # Which variant's results each variant reuses (skiacl.variants.solve_sources, also used by
@@ -136,11 +133,7 @@ def shard_range(wildcards):
 def shard_files(wildcards):
     """The merge's inputs: the variant's certified shards (certification on), else the shards of
     its solve source."""
-    v = wildcards.variant
-    k = range(len(ranges(v)))
-    if CERTIFY[v]:
-        return expand("results/{variant}/certified/shard_{k}.h5", variant=v, k=k)
-    return expand("results/{variant}/shards/shard_{k}.h5", variant=SOLVE_SOURCE[v], k=k)
+    return variants.final_shard_paths(wildcards.variant, VARIANTS[wildcards.variant], SOURCES)
 
 
 def certify_params(wildcards):

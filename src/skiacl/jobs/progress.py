@@ -25,49 +25,34 @@ import pandas as pd
 from ..study.classify import classify, summary
 from ..study.paired import compare_variants
 from ..study.store import read_landings, read_provenance
-from ..variants import all_solve_sources, shard_ranges, variant_configs
+from ..variants import all_solve_sources, certified_shard_hash, final_shard_paths, noise_floor_variant, variant_configs
 from .environment import Log, stamp
-from .montecarlo import certify_provenance
 
-__all__ = ["shard_files", "finished_landings", "study_progress", "progress_lines"]
-
-
-def shard_files(name: str, cfg: Mapping, sources: Mapping, results: Path) -> list[Path]:
-    """The final shard file of each of variant ``name``'s shards, in shard order: its certified
-    shards when it certifies, else the shards of its solve source (as the merge reads them)."""
-    k = range(len(shard_ranges(cfg["study"]["n"], cfg["study"]["shard_size"])))
-    if sources[name]["certify"]:
-        return [results / name / "certified" / f"shard_{i}.h5" for i in k]
-    return [results / sources[name]["solves"] / "shards" / f"shard_{i}.h5" for i in k]
+__all__ = ["finished_landings", "study_progress", "progress_lines"]
 
 
-def _belongs(path: Path, shard_hash: str, certify: Mapping | None) -> bool:
-    """Whether the shard file's provenance says it was solved (and certified) with this config;
-    ``certify`` is :func:`skiacl.variants.certify_config` (None: certification off)."""
-    prov = read_provenance(path)
-    if prov.get("config_hash") != shard_hash:
-        return False
-    if certify is None:
-        return True
-    return prov.get("certify_config_hash") == certify_provenance(certify["certify"])["certify_config_hash"]
-
-
-def finished_landings(name: str, cfg: Mapping, sources: Mapping, results: Path) -> tuple[pd.DataFrame | None, dict]:
+def finished_landings(name: str, cfg: Mapping, sources: Mapping, results: str | os.PathLike) \
+        -> tuple[pd.DataFrame | None, dict]:
     """The landing table (as :func:`skiacl.study.store.read_landings`) of variant ``name``'s
     finished shards, or None if none is finished, and the shards' state: ``finished``, ``stale``
-    (a file of another config), ``solved_not_certified`` and ``missing`` shard numbers."""
+    (a file of another config), ``solved_not_certified`` and ``missing`` shard numbers.
+    A shard's file is the variant's :func:`skiacl.variants.final_shard_paths`; it counts when its
+    ``config_hash`` and, certified, its ``certify_config_hash`` are this config's."""
     src = sources[name]
-    files = shard_files(name, cfg, sources, results)
-    state: dict = {"n_shards": len(files), "finished": [], "stale": [], "solved_not_certified": [], "missing": []}
+    paths = final_shard_paths(name, cfg, sources, results)
+    cert_hash = certified_shard_hash(src["certify"]) if src["certify"] else None
+    state: dict = {"n_shards": len(paths), "finished": [], "stale": [], "solved_not_certified": [], "missing": []}
     frames = []
-    for k, p in enumerate(files):
+    for k, p in enumerate(map(Path, paths)):
         if p.exists():
-            if _belongs(p, src["shard_hash"], src["certify"]):
+            prov = read_provenance(p)
+            if prov.get("config_hash") == src["shard_hash"] and \
+                    (cert_hash is None or prov.get("certify_config_hash") == cert_hash):
                 state["finished"].append(k)
                 frames.append(read_landings(p))
             else:
                 state["stale"].append(k)
-        elif src["certify"] and (results / src["solves"] / "shards" / f"shard_{k}.h5").exists():
+        elif cert_hash is not None and (Path(results) / src["solves"] / "shards" / p.name).exists():
             state["solved_not_certified"].append(k)
         else:
             state["missing"].append(k)
@@ -83,7 +68,7 @@ def study_progress(config: Mapping, results: str | os.PathLike = "results", *, l
     results = Path(results)
     variants = variant_configs(config)
     sources = all_solve_sources(variants)
-    out: dict = {"interim": True, "variants": {}, "paired": None}
+    out: dict = {"variants": {}, "paired": None}
     tables = {}
     for name, cfg in variants.items():
         df, state = finished_landings(name, cfg, sources, results)
@@ -100,8 +85,8 @@ def study_progress(config: Mapping, results: str | os.PathLike = "results", *, l
         common = set.intersection(*(set(t["index"].astype(int)) for t in tables.values()))
         if common:
             sub = {v: t[t["index"].astype(int).isin(common)] for v, t in tables.items()}
-            noise = next((n for n, s in (config.get("sweep") or {}).items() if s.get("noise_floor") and n in sub), None)
-            out["paired"] = compare_variants(sub, noise_floor=noise, confidence=float(config["study"]["confidence"]))
+            out["paired"] = compare_variants(sub, noise_floor=noise_floor_variant(config),
+                                             confidence=float(config["study"]["confidence"]))
             out["paired"]["indices"] = sorted(int(i) for i in common)
     return out
 
@@ -133,7 +118,8 @@ def progress_lines(p: Mapping) -> list[str]:
             line = (f"  {name} vs base: {r['n_paired']} paired; became injury prone {len(r['became_injury_prone'])}, "
                     f"ceased {len(r['became_non_injury_prone'])} (McNemar exact p {r['mcnemar_exact_pvalue']:.3g}); "
                     f"fraction difference {_pct(r['fraction_difference'], True)} "
-                    f"({_pct(r['fraction_difference_ci_low'], True)} to {_pct(r['fraction_difference_ci_high'], True)}); peak shift (Hodges-Lehmann) {hl}")
+                    f"({_pct(r['fraction_difference_ci_low'], True)} to {_pct(r['fraction_difference_ci_high'], True)}); "
+                    f"peak shift (Hodges-Lehmann) {hl}")
             if "above_noise_floor" in r:
                 line += f"; above the noise floor: {r['above_noise_floor']} (p {r['noise_abs_change_pvalue']:.3g})"
             lines.append(line)
