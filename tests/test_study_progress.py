@@ -102,3 +102,12 @@ def test_before_any_shard_there_is_no_summary_and_no_pair(study, tmp_path):
     p = study_progress(cfg, tmp_path / "nothing", log=lambda m: None)
     assert p["interim"] is True and p["paired"] is None
     assert all(v["summary"] is None and v["missing"] == [0, 1, 2] for v in p["variants"].values())
+
+
+def test_the_noise_floor_variant_is_the_one_marked_and_two_are_refused():
+    from skiacl.variants import noise_floor_variant
+    assert noise_floor_variant(SWEEP) == "noise"
+    assert noise_floor_variant({"study": {}}) is None
+    two = {"sweep": {"a": {"noise_floor": True}, "b": {"noise_floor": True}, "c": {}}}
+    with pytest.raises(ValueError, match=r"\['a', 'b'\] all set noise_floor: true; expected at most one"):
+        noise_floor_variant(two)
