@@ -12,13 +12,14 @@ import pytest
 import yaml
 
 from skiacl.config import load_workflow_config
+from skiacl.jobs.analysis import landing_summary
 from skiacl.jobs.montecarlo import certify_provenance
 from skiacl.jobs.progress import study_progress
 from skiacl.study.classify import classify, summary
 from skiacl.study.paired import compare_pair
 from skiacl.study.store import read_landings, write_shard
 from skiacl.variants import all_solve_sources, variant_configs
-from study_fakes import fake_result
+from study_fakes import fake_refined, fake_result
 
 SWEEP = {"study": {"n": 6, "shard_size": 2},
          "sweep": {"noise": {"description": "another MUMPS ordering", "ocp": {"ipopt_per": {"mumps_pivot_order": 0}},
@@ -34,7 +35,7 @@ def study(tmp_path):
     return path, cfg, all_solve_sources(variant_configs(cfg))
 
 
-def _write(results, variant, k, sources, seed, *, shard_hash=None):
+def _write(results, variant, k, sources, seed, *, shard_hash=None, make=fake_result):
     """Shard k (landings 2k, 2k + 1) of ``variant`` as its final file, with the provenance the
     workflow gives it (``shard_hash`` overrides the config hash, to make a stale file)."""
     src = sources[variant]
@@ -45,7 +46,7 @@ def _write(results, variant, k, sources, seed, *, shard_hash=None):
         sub = "certified"
     p = results / variant / sub / f"shard_{k}.h5"
     p.parent.mkdir(parents=True, exist_ok=True)
-    return write_shard(p, [fake_result(i, seed=seed) for i in (2 * k, 2 * k + 1)], prov, index_range=(2 * k, 2 * k + 2))
+    return write_shard(p, [make(i, seed=seed) for i in (2 * k, 2 * k + 1)], prov, index_range=(2 * k, 2 * k + 2))
 
 
 def test_only_finished_shards_of_this_config_count_and_pairs_are_common_landings(study, tmp_path):
@@ -62,8 +63,13 @@ def test_only_finished_shards_of_this_config_count_and_pairs_are_common_landings
     # the base summary is that of exactly its four finished landings
     df = read_landings(base[0]).merge(read_landings(base[1]), how="outer")
     thr, conf = cfg["study"]["threshold"], cfg["study"]["confidence"]
-    assert vb["summary"] == summary(df, thr, conf)
+    # ... and, with the numerical bounds, exactly what the classify job would write of them
+    assert json.dumps(vb["summary"], sort_keys=True) == \
+        json.dumps(landing_summary(df, thr, conf, log=lambda m: None), sort_keys=True)
+    assert {k: vb["summary"][k] for k in summary(df, thr, conf)} == summary(df, thr, conf)
     assert vb["summary"]["n_total"] == 4
+    lo, hi = vb["summary"]["n_injury_prone_numerical_low"], vb["summary"]["n_injury_prone_numerical_high"]
+    assert lo <= vb["summary"]["n_injury_prone"] <= hi
     # the paired comparison covers landings 0 and 1 only, and its per-landing differences are
     # the noise variant's peaks minus base's
     assert p["paired"]["indices"] == [0, 1]
@@ -111,3 +117,34 @@ def test_the_noise_floor_variant_is_the_one_marked_and_two_are_refused():
     two = {"sweep": {"a": {"noise_floor": True}, "b": {"noise_floor": True}, "c": {}}}
     with pytest.raises(ValueError, match=r"\['a', 'b'\] all set noise_floor: true; expected at most one"):
         noise_floor_variant(two)
+
+
+def test_interim_fractions_carry_their_numerical_bounds(study, tmp_path):
+    """Refined landings carry mesh error bars; the interim report's numerical bounds are the
+    classify job's (:func:`numerical_bounds` of the same landings), counted by hand here: a
+    landing is uncertain when either knee's peak interval [peak - error, peak + error] can put the
+    larger of the two on either side of the threshold."""
+    _, cfg, _ = study
+    # the fake peaks are maxima of uniform draws on [0, 3000] N: a threshold of 2900 N puts some
+    # within their error of it
+    path = tmp_path / "sweep_2900.yaml"
+    path.write_text(yaml.safe_dump({**SWEEP, "study": {**SWEEP["study"], "threshold": 2900.0}}))
+    cfg = load_workflow_config([path])
+    sources = all_solve_sources(variant_configs(cfg))
+    res = tmp_path / "results"
+    files = [_write(res, "base", k, sources, seed=0, make=lambda i, seed: fake_refined(i)) for k in (0, 1, 2)]
+    s = study_progress(cfg, res, log=lambda m: None)["variants"]["base"]["summary"]
+    assert s["numerical_error_estimated"] is True
+    df = pd.concat([read_landings(f) for f in files], ignore_index=True)
+    thr = cfg["study"]["threshold"]
+    c = classify(df, thr)
+    inc = c["included"].to_numpy(bool)
+    r, l = df["peak_acl_r"].to_numpy(float), df["peak_acl_l"].to_numpy(float)
+    er, el = df["peak_error_r"].to_numpy(float), df["peak_error_l"].to_numpy(float)
+    lo, hi = [max(a, b) for a, b in zip(r - er, l - el)], [max(a, b) for a, b in zip(r + er, l + el)]
+    unc = [bool(i and x <= thr < y) for i, x, y in zip(inc, lo, hi)]
+    prone = (c["injury_prone"] & c["included"]).to_numpy(bool)
+    assert s["n_numerically_uncertain"] == sum(unc) > 0
+    assert s["n_injury_prone_numerical_low"] == sum(p and not u for p, u in zip(prone, unc))
+    assert s["n_injury_prone_numerical_high"] == sum(p or u for p, u in zip(prone, unc))
+    assert s["fraction_numerical_low"] <= s["fraction"] <= s["fraction_numerical_high"]

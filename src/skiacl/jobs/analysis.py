@@ -18,7 +18,7 @@ from ..study.store import content_hash, read_landings
 from .environment import Log, read_json, stamp, write_csv, write_json
 
 __all__ = ["run_classify", "run_statistics", "run_medoids", "read_classification", "count_retried",
-           "audit_fields"]
+           "audit_fields", "landing_summary"]
 
 
 def count_retried(attempts: Sequence[str], status: Sequence[str] | None = None) -> int:
@@ -51,7 +51,7 @@ def run_classify(landings_h5: str | os.PathLike, reference_json: str | os.PathLi
     status, and which variant's solves were analysed)."""
     df = read_landings(landings_h5)
     c = classify(df, acl_threshold_n)
-    s = summary(df, acl_threshold_n, confidence)
+    s = landing_summary(df, acl_threshold_n, confidence, log)
     ref = read_json(reference_json)
     failed = df[~c["included"].to_numpy(bool)]
     s.update({"variant": variant, "landings_from_variant": solve_source or variant,
@@ -66,17 +66,31 @@ def run_classify(landings_h5: str | os.PathLike, reference_json: str | os.PathLi
               "reference_status": ref["status"], "reference_return_status": ref["return_status"],
               "synthetic_recording": bool(ref.get("synthetic_recording", False)),
               "landings_content_sha256": content_hash(landings_h5)})
-    s.update(audit_fields(df, acl_threshold_n, confidence, log))
-    s.update(numerical_bounds(c, s.get("audit_class_differs_indices", []), confidence))
-    s.update(certify_summary(df, acl_threshold_n, confidence, s.get("audit_class_differs_indices", [])))
-    log(_numerical_line(s))
-    log(_certify_line(s))
     tab = c.drop(columns=[k for k in _TIMING_COLUMNS if k in c])
     write_csv(tab, out_csv)
     write_json(out_json, s)
     log(f"{s['n_total']} landings: {s['n_converged']} converged, {s['n_acceptable']} acceptable, "
         f"{s['n_failed']} failed, {s['n_retried']} retried; {s['n_injury_prone']} of {s['n_included']} included "
         f"injury prone (> {acl_threshold_n:g} N)")
+    return s
+
+
+def landing_summary(df: pd.DataFrame, acl_threshold_n: float, confidence: float, log: Log = stamp) -> dict:
+    """The numbers of a set of landings (a table of :func:`skiacl.study.store.read_landings`)
+    that ``summary.json`` gives, and two log lines: the counts and injury-prone fraction with its
+    Clopper-Pearson interval (:func:`skiacl.study.classify.summary`), the audit's fields
+    (:func:`audit_fields`), the fraction's numerical bounds (the landings within their mesh error
+    of the threshold and the audit's class disagreements, :func:`skiacl.study.classify.numerical_bounds`)
+    and the certification's (:func:`skiacl.study.certify.certify_summary`). Shared by the classify
+    job and ``skiacl progress``, so that an interim report and the final summary of the same
+    landings agree."""
+    s = summary(df, acl_threshold_n, confidence)
+    s.update(audit_fields(df, acl_threshold_n, confidence, log))
+    also = s.get("audit_class_differs_indices", [])
+    s.update(numerical_bounds(classify(df, acl_threshold_n), also, confidence))
+    s.update(certify_summary(df, acl_threshold_n, confidence, also))
+    log(_numerical_line(s))
+    log(_certify_line(s))
     return s
 
 

@@ -22,10 +22,11 @@ from typing import Mapping
 
 import pandas as pd
 
-from ..study.classify import classify, summary
+from ..study.classify import classify
 from ..study.paired import compare_variants
 from ..study.store import read_landings, read_provenance
 from ..variants import all_solve_sources, certified_shard_hash, final_shard_paths, noise_floor_variant, variant_configs
+from .analysis import landing_summary
 from .environment import Log, stamp
 
 __all__ = ["finished_landings", "study_progress", "progress_lines"]
@@ -59,10 +60,16 @@ def finished_landings(name: str, cfg: Mapping, sources: Mapping, results: str | 
     return (pd.concat(frames, ignore_index=True) if frames else None), state
 
 
+def _quiet(message: str) -> None:
+    """A log that drops the per-landing-set lines of :func:`skiacl.jobs.analysis.landing_summary`."""
+
+
 def study_progress(config: Mapping, results: str | os.PathLike = "results", *, log: Log = stamp) -> dict:
     """The interim state of every variant of the validated workflow ``config`` (module
     docstring): per variant its shards' state and :func:`skiacl.study.classify.summary` of the
-    finished landings; with two or more variants, :func:`skiacl.study.paired.compare_variants`
+    finished landings, with their numerical bounds and the audit's and certification's fields
+    (:func:`skiacl.jobs.analysis.landing_summary`, the same numbers the classify job writes to
+    ``summary.json``); with two or more variants, :func:`skiacl.study.paired.compare_variants`
     over the landings finished in every variant (``paired``; None before base and one variant
     share a finished landing)."""
     results = Path(results)
@@ -75,7 +82,7 @@ def study_progress(config: Mapping, results: str | os.PathLike = "results", *, l
         st = cfg["study"]
         entry = {"n": int(st["n"]), **state, "summary": None}
         if df is not None:
-            entry["summary"] = summary(df, st["threshold"], st["confidence"])
+            entry["summary"] = landing_summary(df, st["threshold"], st["confidence"], log=_quiet)
             tables[name] = classify(df, st["threshold"])
         out["variants"][name] = entry
         log(f"{name}: {len(state['finished'])} of {state['n_shards']} shards finished"
@@ -96,6 +103,11 @@ def _pct(x, signed: bool = False) -> str:
     return "n/a" if x is None or x != x else (f"{100 * x:+.1f} %" if signed else f"{100 * x:.1f} %")
 
 
+def _landings(n: int) -> str:
+    """"1 landing", "n landings"."""
+    return f"{n} landing" + ("" if n == 1 else "s")
+
+
 def progress_lines(p: Mapping) -> list[str]:
     """A short text report of :func:`study_progress`'s result."""
     head = "INTERIM (the study is not finished): " if p["interim"] else "complete: "
@@ -108,7 +120,9 @@ def progress_lines(p: Mapping) -> list[str]:
             continue
         lines.append(f"{name}: {len(v['finished'])} of {v['n_shards']} shards finished ({s['n_total']} of {v['n']} "
                      f"landings, {s['n_failed']} failed){extra}; {s['n_injury_prone']} of {s['n_included']} injury "
-                     f"prone, {_pct(s['fraction'])} ({_pct(s['ci_low'])} to {_pct(s['ci_high'])})")
+                     f"prone, {_pct(s['fraction'])} (sampling CI {_pct(s['ci_low'])} to {_pct(s['ci_high'])}; "
+                     f"numerical bounds {_pct(s['fraction_numerical_low'])} to {_pct(s['fraction_numerical_high'])}, "
+                     f"{_landings(len(s['numerically_uncertain_indices']))} whose class could flip)")
     if p["paired"]:
         lines.append(f"paired over the {len(p['paired']['indices'])} landings finished in every variant:")
         for name, r in p["paired"]["variants"].items():
