@@ -1,4 +1,5 @@
-"""The reference landing's ACL forces, and the landing-peak rule the figures and animations share."""
+"""The reference landing's ACL forces, and the study's landing-peak rule with the times the figures and
+animations label."""
 from __future__ import annotations
 
 import os
@@ -8,24 +9,19 @@ import numpy as np
 import seaborn as sns
 from matplotlib.figure import Figure
 
+from ..ocp.analysis import landing_peaks as ocp_landing_peaks
 from .kit import LEFT, RIGHT, finish, style
 
 __all__ = ["landing_peaks", "fig_reference_acl"]
 
 
 def landing_peaks(t_mid: np.ndarray, acl: np.ndarray, igc_time: float) -> tuple[np.ndarray, np.ndarray]:
-    """Peak ACL force (N) of each row of ``acl`` (2, N) over the intervals whose midpoints
-    ``t_mid`` (N,) (s) lie at or after ``igc_time`` (s; all intervals if it is NaN or none does),
-    and its time after IGC (s): the rule of :func:`skiacl.ocp.analysis.analyse`."""
-    acl = np.asarray(acl, dtype=float)
+    """Peak ACL force (N) of each row of ``acl`` (2, N) by the study's rule
+    (:func:`skiacl.ocp.analysis.landing_peaks`: over the intervals from IGC on) and its time
+    after IGC (s; the absolute midpoint time, s, when ``igc_time`` is NaN)."""
     t_mid = np.asarray(t_mid, dtype=float)
-    window = t_mid >= igc_time if np.isfinite(igc_time) else np.ones(t_mid.size, bool)
-    if not window.any():
-        window = np.ones(t_mid.size, bool)
-    masked = np.where(window[None, :], np.nan_to_num(acl, nan=-np.inf), -np.inf)
-    imax = np.argmax(masked, axis=1)
-    rel = t_mid[imax] - (igc_time if np.isfinite(igc_time) else 0.0)
-    return acl[np.arange(acl.shape[0]), imax], rel
+    peak, imax = ocp_landing_peaks(t_mid, acl, igc_time)
+    return peak, t_mid[imax] - (igc_time if np.isfinite(igc_time) else 0.0)
 
 
 def fig_reference_acl(t: np.ndarray, acl: np.ndarray, igc_time: float, acl_threshold_n: float, *, caption_note: str,

@@ -11,7 +11,7 @@ from ..model import SkierModel
 from .collocation import Mesh, midpoint_derivatives
 from .settings import POSTURE
 
-__all__ = ["Analysis", "analyse", "coordinate_of", "landing_height", "lowest_ski_point"]
+__all__ = ["Analysis", "analyse", "coordinate_of", "landing_height", "landing_peaks", "lowest_ski_point"]
 
 
 def coordinate_of(model: SkierModel, name: str) -> int:
@@ -52,16 +52,24 @@ def analyse(model: SkierModel, mesh: Mesh, X: np.ndarray, touchdown_force_n: flo
         posture = model.reporting_angles(q_igc)
     else:
         posture = {k: np.nan for k in POSTURE}
-    # The peak is the landing's: taken over the intervals from IGC on (the paper's loads are those of
-    # the landing; before IGC the free initial muscle states of the horizon produce transients).
-    window = mesh.midpoints >= td if np.isfinite(td) else np.ones(mesh.n, bool)
+    peak, imax = landing_peaks(mesh.midpoints, acl, td)
+    return Analysis(acl, fb, float(td), posture, peak, mesh.midpoints[imax] - td)
+
+
+def landing_peaks(t_mid: np.ndarray, acl: np.ndarray, igc_time: float) -> tuple[np.ndarray, np.ndarray]:
+    """The peak of each row of ``acl`` (N; rows over the intervals whose midpoints are ``t_mid``,
+    s) over the intervals from IGC (``igc_time``, s) on, and the peaks' interval indices: the
+    study's peak rule, used wherever a peak is taken. The peak is the landing's: before IGC the
+    skier is in the air and the horizon's free initial muscle states produce transients that are
+    not landing loads. All intervals count when ``igc_time`` is NaN or no midpoint lies at or
+    after it. A NaN in a row's window gives a NaN peak (it is never skipped)."""
+    acl = np.asarray(acl, dtype=float)
+    t_mid = np.asarray(t_mid, dtype=float)
+    window = t_mid >= igc_time if np.isfinite(igc_time) else np.ones(t_mid.size, bool)
     if not window.any():
-        window = np.ones(mesh.n, bool)
-    masked = np.where(window[None, :], acl, -np.inf)
-    imax = np.argmax(masked, axis=1)
-    peak = acl[np.arange(2), imax]
-    peak_t = mesh.midpoints[imax] - td
-    return Analysis(acl, fb, float(td), posture, peak, peak_t)
+        window = np.ones(t_mid.size, bool)
+    imax = np.argmax(np.where(window[None, :], acl, -np.inf), axis=1)
+    return acl[np.arange(acl.shape[0]), imax], imax
 
 
 def landing_height(model: SkierModel, X: np.ndarray, t: np.ndarray, t_igc: float) -> dict:

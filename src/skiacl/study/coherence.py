@@ -13,11 +13,13 @@ from __future__ import annotations
 
 from typing import Mapping
 
+import casadi as ca
 import numpy as np
 
 from ..model.acl import SHEAR_TERMS, peak_breakdown, trajectory_terms
 from ..ocp.analysis import analyse, coordinate_of, landing_height
 from ..ocp.collocation import Mesh
+from ..ocp.objectives import activation_cost
 from ..ocp.settings import POSTURE, TRACKED
 
 #: Activation above which a muscle counts as saturated (the solver cannot ask it for more force).
@@ -25,11 +27,13 @@ SATURATION = 0.95
 
 
 def mean_squared_activation(model, t: np.ndarray, X: np.ndarray, w_mus: float = 1.0) -> float:
-    """J2 of a trajectory: w_mus / (M T) * integral of sum_i a_i^2 dt by the midpoint rule (1)."""
-    a = X[2 * model.nq + model.nmus:]
-    am = 0.5 * (a[:, :-1] + a[:, 1:])
-    h = np.diff(t)
-    return float(w_mus * np.sum(np.sum(am ** 2, axis=0) * h) / (h.sum() * model.nmus))
+    """J2 of a trajectory (nodes ``t``, s; states ``X``, (nx, N + 1)) on any stretch of it:
+    OP_per's cost as the solver evaluates it (:func:`skiacl.ocp.objectives.activation_cost`,
+    w_mus / (M T) * integral of sum_i a_i^2 dt by the midpoint rule (1))."""
+    X = np.asarray(X, dtype=float)
+    h = np.diff(np.asarray(t, dtype=float))
+    Xm = 0.5 * (X[:, :-1] + X[:, 1:])
+    return float(activation_cost(model, w_mus, ca.DM(Xm), ca.DM(h / h.sum()).T))
 
 
 def saturated_muscles(model, t: np.ndarray, X: np.ndarray, t_from: float, t_to: float,
