@@ -180,6 +180,31 @@ def test_fig_sweep(tmp_path):
     assert [t.get_text() for t in fig.axes[0].get_yticklabels()] == ["baseline", "threshold 2500 N", "all failed"]
 
 
+def test_fig_sweep_draws_both_uncertainties():
+    """The numerical bounds are drawn from exactly the summary's fractions (the classify job's
+    numerical_bounds), beside the sampling interval."""
+    from skiacl.study.classify import numerical_bounds
+    df = random_landings(100, seed=2)
+    df["peak_error_r"], df["peak_error_l"] = 300.0, 300.0  # +- 300 N on every peak
+    df["mesh_levels"] = 1
+    sums = {}
+    for name, thr in (("baseline", 2000.0), ("threshold 2500 N", 2500.0)):
+        c = classify(df, thr)
+        sums[name] = {**summary(df, thr), **numerical_bounds(c)}
+    tab = sweep_table(sums)
+    fig = fig_sweep(tab, caption_note=NOTE)
+    (bars,) = [c for c in fig.axes[0].collections if c.get_gid() == "numerical_bounds"]
+    segs = bars.get_segments()
+    assert len(segs) == 2
+    for seg, (_, s) in zip(segs, sums.items()):
+        assert s["n_injury_prone_numerical_low"] < s["n_injury_prone"] < s["n_injury_prone_numerical_high"]
+        assert seg[0][0] == pytest.approx(100 * s["fraction_numerical_low"] - 0.25)
+        assert seg[1][0] == pytest.approx(100 * s["fraction_numerical_high"] + 0.25)
+    labels = [t.get_text() for t in fig.axes[0].texts]
+    assert f"{sums['baseline']['n_injury_prone']}/{sums['baseline']['n_included']}, " \
+           f"{sums['baseline']['n_numerically_uncertain']} uncertain" in labels
+
+
 def test_pdf_is_reproducible(tmp_path):
     df = classify(random_landings(50, seed=1), 2000.0)
     a = fig_peak_histograms(df, 2000.0, caption_note=NOTE)

@@ -128,8 +128,10 @@ _CAPTIONS: dict = {
     "sweep": [
         ("Fraction of injury-prone landings for each sensitivity variant", ()),
         (" (peak ACL force above {threshold:.0f} N)", ("threshold",)),
-        (", with {confidence_pct:.0f} % Clopper–Pearson intervals", ("confidence",)),
-        ("; labels: injury-prone / included landings.", ()),
+        (", with {confidence_pct:.0f} % Clopper–Pearson intervals (sampling uncertainty)", ("confidence",)),
+        ("; the wide translucent bars are the numerical bounds: the landings whose class could flip within their "
+         "numerical error (mesh error, solver starts) counted first as not injury prone, then as injury prone", ()),
+        ("; labels: injury-prone / included landings, and how many are numerically uncertain.", ()),
     ],
 }
 CAPTION_KINDS = tuple(_CAPTIONS)

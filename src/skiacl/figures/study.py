@@ -174,11 +174,15 @@ def fig_medoid_stick_figures(panels: Mapping[str, Mapping | None], point_names: 
 
 # ----------------------------------------------------------------------------- sweeps
 def fig_sweep(table: pd.DataFrame, *, caption_note: str, out: str | os.PathLike | None = None) -> Figure:
-    """Injury-prone fraction (%) with its confidence interval per sensitivity-sweep variant.
+    """Injury-prone fraction (%) per sensitivity-sweep variant with both its uncertainties: the
+    sampling interval (error bar) and, when the table has them, the numerical bounds (a wide
+    translucent bar, ``gid`` ``numerical_bounds``: the landings whose class could flip within
+    their numerical error counted first as not injury prone, then as injury prone).
 
     ``table`` has one row per variant with columns ``variant``, ``fraction``, ``ci_low``,
-    ``ci_high`` (fractions 0..1) and optionally ``n_injury_prone``, ``n_included`` (annotated),
-    e.g. :func:`skiacl.study.classify.sweep_table`."""
+    ``ci_high`` (fractions 0..1), optionally ``fraction_numerical_low`` / ``_high`` (fractions)
+    and ``n_injury_prone``, ``n_included``, ``n_numerically_uncertain`` (annotated), e.g.
+    :func:`skiacl.study.classify.sweep_table` of classify-job summaries."""
     tab = table.reset_index(drop=True)
     y = np.arange(len(tab))[::-1]
     with style():
@@ -188,11 +192,20 @@ def fig_sweep(table: pd.DataFrame, *, caption_note: str, out: str | os.PathLike 
         lo = 100 * tab["ci_low"].to_numpy(float)
         hi = 100 * tab["ci_high"].to_numpy(float)
         ok = np.isfinite(f)
+        if "fraction_numerical_low" in tab and "fraction_numerical_high" in tab:
+            nlo = 100 * tab["fraction_numerical_low"].to_numpy(float)
+            nhi = 100 * tab["fraction_numerical_high"].to_numpy(float)
+            nok = ok & np.isfinite(nlo) & np.isfinite(nhi)
+            # a bar of zero width (no landing uncertain) still shows as a short stub around the point
+            ax.hlines(y[nok], nlo[nok] - 0.25, nhi[nok] + 0.25, colors=RIGHT, alpha=0.3, lw=9,
+                      label="numerical bounds", gid="numerical_bounds")
         ax.errorbar(f[ok], y[ok], xerr=np.vstack([f[ok] - lo[ok], hi[ok] - f[ok]]), fmt="o", color=RIGHT,
-                    ecolor="0.3", capsize=3, ms=5, lw=1.2)
+                    ecolor="0.3", capsize=3, ms=5, lw=1.2, label="sampling interval")
         for k in range(len(tab)):
             if "n_injury_prone" in tab and "n_included" in tab:
                 lab = f"{int(tab['n_injury_prone'][k])}/{int(tab['n_included'][k])}"
+                if "n_numerically_uncertain" in tab and np.isfinite(float(tab["n_numerically_uncertain"][k])):
+                    lab += f", {int(tab['n_numerically_uncertain'][k])} uncertain"
             else:
                 lab = ""
             if not ok[k]:
@@ -205,5 +218,7 @@ def fig_sweep(table: pd.DataFrame, *, caption_note: str, out: str | os.PathLike 
         top = np.nanmax(hi) if np.isfinite(hi).any() else 100.0
         ax.set_xlim(0, min(100.0, 1.2 * top + 2))
         ax.set_ylim(-0.7, len(tab) - 0.3)
+        if ok.any():
+            ax.legend(loc="lower right", fontsize=7, frameon=False)
         sns.despine(fig=fig)
     return finish(fig, caption_note, out)

@@ -18,19 +18,23 @@ __all__ = ["run_sweep"]
 
 def run_sweep(summary_jsons: Sequence[str | os.PathLike], variants: Sequence[str], descriptions: Sequence[str],
               recording_json, out_csv, out_md, out_pdf, caption_txt, *, dpi: int = 150, log: Log = stamp) -> None:
-    """Compare the injury-prone fraction across the sweep's variants (table and figure)."""
+    """Compare the injury-prone fraction across the sweep's variants (table and figure), each with its
+    sampling interval and its numerical bounds (from the classify job's ``summary.json``)."""
     if len(summary_jsons) != len(variants) or len(variants) != len(descriptions):
         raise ValueError("run_sweep: one summary and one description per variant")
     sums = {}
     for v, p in zip(variants, summary_jsons):
         s = read_json(p)
-        for k in ("fraction", "ci_low", "ci_high"):  # JSON null (no included landing) -> NaN
+        for k in ("fraction", "ci_low", "ci_high", "fraction_numerical_low", "fraction_numerical_high",
+                  "median_peak_acl_error"):  # JSON null (no included landing, no error estimate) -> NaN
             s[k] = float("nan") if s.get(k) is None else float(s[k])
         sums[v] = s
     tab = sweep_table(sums)
     tab.insert(1, "description", list(descriptions))
     keep = ["variant", "description", "n_total", "n_included", "n_failed", "n_retried", "n_injury_prone",
-            "fraction", "ci_low", "ci_high", "threshold", "confidence", "reference_status"]
+            "fraction", "ci_low", "ci_high", "n_numerically_uncertain", "n_uncertain_from_audit",
+            "fraction_numerical_low", "fraction_numerical_high", "median_peak_acl_error", "threshold", "confidence",
+            "reference_status"]
     tab = tab[[c for c in keep if c in tab]]
     synthetic, note = figure_context(recording_json)
     write_text_atomic(out_csv, tab.to_csv(index=False, float_format="%.10g"))
