@@ -106,15 +106,73 @@ def test_risk_analysis_fits_with_and_without_the_uncertain_landings():
     assert out["all"]["components"][0]["odds_ratio"] == pytest.approx(np.exp(BETA[0]), rel=0.35)
 
 
-def test_a_separated_sample_is_reported_not_estimable():
+def test_a_separated_sample_is_detected_and_fitted_by_firth():
     """Few landings whose classes a component splits exactly: no maximum-likelihood estimate
-    exists, and the fit says so instead of reporting infinite odds ratios."""
+    exists, the separation is detected with its direction (trunk's coefficient runs to +inf), and
+    the reported fit is Firth's, finite, with the trunk's odds ratio above 1 and its profile
+    interval excluding 1 (the penalised LR test rejects no effect)."""
     rng = np.random.default_rng(9)
     z = rng.standard_normal((20, 7))
     df = pd.DataFrame(z * 9.0, columns=list(COMPONENTS))
     df["index"], df["included"], df["injury_prone"] = np.arange(20), True, z[:, 0] > 0.3
-    out = risk_analysis(df, seed=1)
-    assert out["all"]["status"].startswith("not estimable") and "components" not in out["all"]
+    risk = risk_analysis(df, seed=1)
+    out = risk["all"]
+    assert out["separation"]["separated"] is True
+    assert out["separation"]["directions"]["eps_trunk"] == "+inf"
+    assert out["maximum_likelihood"]["status"].startswith("does not exist")
+    assert out["status"] == "fitted" and out["estimator"].startswith("Firth")
+    trunk = out["components"][0]
+    assert trunk["name"] == "eps_trunk" and all(np.isfinite([trunk["coef"], trunk["or_ci_low"], trunk["or_ci_high"]]))
+    assert 1.0 < trunk["or_ci_low"] < trunk["odds_ratio"] < trunk["or_ci_high"]
+    assert trunk["lr_pvalue"] < 0.05 and out["most_influential"][0] == "eps_trunk"
+    # the figure draws the Firth fit, and its caption says which fit it is and why
+    from skiacl.figures.captions import risk_caption
+    from skiacl.figures.risk import fig_risk
+    risk["synthetic_recording"] = True
+    fig = fig_risk(df, risk, caption_note="SYNTHETIC")
+    assert len(fig.axes) >= 2  # the map and the curves, not the "not fitted" panel
+    text = risk_caption(risk, True)
+    assert "Firth" in text and "no maximum-likelihood estimate exists" in text
+
+
+def test_firth_on_a_two_by_two_table_is_the_haldane_corrected_odds_ratio():
+    """Firth's estimate for one binary covariate with an intercept (a saturated model) is the log
+    odds ratio of the table with 0.5 added to every cell (Firth 1993), also where a cell is 0 and
+    the maximum-likelihood estimate is infinite. Newton's method stops at gradient 1e-8, so the
+    estimate agrees to ~1e-8 on every CPU."""
+    from skiacl.study.risk import fit_firth
+    for a, b, c, d in ((4, 1, 1, 5), (6, 0, 2, 7), (12, 30, 9, 41)):  # x = 1: a events, b not; x = 0: c, d
+        x = np.r_[np.ones(a + b), np.zeros(c + d)][:, None]
+        y = np.r_[np.ones(a), np.zeros(b), np.ones(c), np.zeros(d)]
+        fit, rows = fit_firth(y, x, ["x"])
+        assert fit.converged
+        assert rows[0]["coef"] == pytest.approx(np.log((a + 0.5) * (d + 0.5) / ((b + 0.5) * (c + 0.5))), abs=1e-7)
+        assert fit.params[0] == pytest.approx(np.log((c + 0.5) / (d + 0.5)), abs=1e-7)
+        assert rows[0]["or_ci_low"] < rows[0]["odds_ratio"] < rows[0]["or_ci_high"]
+
+
+def test_firth_and_maximum_likelihood_agree_on_a_large_sample():
+    """Firth's bias correction is O(1/n): on 3000 landings from a known model the two estimates
+    differ by less than a tenth of the standard error in every coefficient (here at most 0.02
+    SE), the Firth intervals also cover the true coefficients, and the maximum-likelihood fit is
+    the one reported."""
+    from skiacl.study.risk import fit_firth
+    z, y = simulate(3000, 1)
+    fit, rows = fit_logistic(y, z, COMPONENTS, confidence=0.99)
+    ffit, frows = fit_firth(y, z, COMPONENTS, confidence=0.99)
+    for r, f, b in zip(rows, frows, BETA):
+        assert abs(r["coef"] - f["coef"]) < 0.1 * r["se"]
+        assert f["or_ci_low"] <= np.exp(b) <= f["or_ci_high"], f
+    # risk_analysis reports the maximum-likelihood fit where it exists, the Firth one beside it
+    # (400 landings: z divided by the landings' SDs, as risk_analysis standardises them)
+    z, y = z[:400], y[:400]
+    df = pd.DataFrame(z * 9.0, columns=list(COMPONENTS))
+    df["index"], df["included"], df["injury_prone"] = np.arange(400), True, y
+    out = risk_analysis(df, seed=1)["all"]
+    assert out["separation"]["separated"] is False and out["estimator"] == "maximum likelihood"
+    zs = z / z.std(axis=0, ddof=1)
+    assert out["components"][0]["coef"] == pytest.approx(fit_logistic(y, zs, COMPONENTS)[1][0]["coef"], rel=1e-6)
+    assert out["firth"]["components"][0]["coef"] == pytest.approx(fit_firth(y, zs, COMPONENTS)[1][0]["coef"], rel=1e-6)
 
 
 # ----------------------------------------------------------------------------- paired comparison

@@ -516,8 +516,9 @@ properties:
             default: 5
           newton_maxiter:
             description: >-
-              at most this many Newton iterations of the logistic fit (statsmodels Logit); a
-              convergence limit, not a model choice (a well-posed fit converges in under 20)
+              at most this many Newton iterations of the logistic fits (statsmodels Logit, and
+              firthmodels' Firth fit and its profile intervals); a convergence limit, not a
+              model choice (a well-posed fit converges in under 20)
             type: integer
             minimum: 1
             default: 200

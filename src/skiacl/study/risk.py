@@ -7,6 +7,17 @@ its Wald 95 % interval, and a likelihood-ratio test of each component (the model
 without it; chi-square with 1 degree of freedom). statsmodels fits it (``Logit``, Newton's
 method).
 
+With few landings per component, or one component that nearly decides the class, the classes can
+be separated by a combination of the components; the maximum-likelihood estimate then does not
+exist (the coefficients run to infinity). Separation is detected by linear programming
+(Konis 2007; ``firthmodels.detect_separation``), and every fit is also made with Firth's
+penalised likelihood (Firth 1993, Biometrika 80: 27-38; ``firthmodels``), whose estimate is
+finite whenever the design has full rank (Kosmidis & Firth 2021, Biometrika 108: 71-82), with
+profile penalised-likelihood intervals and penalised likelihood-ratio tests (Heinze & Schemper
+2002, Stat. Med. 21: 2409-2419). The maximum-likelihood fit is reported where it exists; under
+separation the Firth fit is. Beside a maximum-likelihood fit the Firth one is a small-sample
+check: where the two differ much, the maximum-likelihood odds ratios are biased away from 1.
+
 Whether a linear logit misses structure (an interaction such as trunk × hip, a threshold in one
 component) is checked by cross-validation: the out-of-fold AUC of the logistic model against that
 of gradient-boosted trees (scikit-learn), both on the same stratified folds. A boosting AUC well
@@ -18,6 +29,7 @@ nothing of real skiers while the recording is synthetic.
 """
 from __future__ import annotations
 
+import copy
 import warnings
 from typing import Mapping, Sequence
 
@@ -28,8 +40,8 @@ from ..config.schema import section_defaults
 from ..config.study import STUDY_SCHEMA_FILE
 from ..ocp.settings import POSTURE
 
-__all__ = ["COMPONENTS", "LogisticFit", "standardise", "fit_logistic", "cv_auc", "probability_map",
-           "partial_dependence", "risk_analysis"]
+__all__ = ["COMPONENTS", "LogisticFit", "standardise", "fit_logistic", "fit_firth", "separation", "cv_auc",
+           "probability_map", "partial_dependence", "risk_analysis"]
 
 COMPONENTS = tuple(f"eps_{p}" for p in POSTURE)
 #: ``study.risk`` as config/schema/config.schema.yaml fills it in (folds, Newton iterations, trees).
@@ -103,6 +115,47 @@ def fit_logistic(y: np.ndarray, z: np.ndarray, names: Sequence[str], confidence:
     return fit, rows
 
 
+def fit_firth(y: np.ndarray, z: np.ndarray, names: Sequence[str], confidence: float = 0.95, *,
+              maxiter: int = RISK_DEFAULTS["newton_maxiter"]) -> tuple[LogisticFit, list]:
+    """Fit logit P(y) = b0 + z b by Firth's penalised likelihood (``firthmodels.adapters.statsmodels.
+    FirthLogit``, Newton's method, at most ``maxiter`` iterations, gradient and step tolerance
+    1e-8). Returns the fit (its ``cov`` the inverse penalised Fisher information, its ``llf`` the
+    penalised log likelihood) and per component the dict of :func:`fit_logistic` with the
+    interval from the profile penalised likelihood and the penalised likelihood-ratio test
+    (``lr_chi2`` the chi-square, 1 df, of its p-value), plus ``ci_method``."""
+    import statsmodels.api as sm
+    from firthmodels.adapters.statsmodels import FirthLogit
+    from scipy import stats
+    y, z = np.asarray(y, float), np.asarray(z, float)
+    X = sm.add_constant(z, has_constant="add")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # non-convergence is recorded in `converged`
+        res = FirthLogit(y, X).fit(maxiter=maxiter, pl=True, gtol=1e-8, xtol=1e-8)
+        ci = res.conf_int(alpha=1.0 - confidence, method="pl", maxiter=max(100, maxiter), tol=1e-8)
+    fit = LogisticFit(names, res.params, res.cov_params(), res.llf, y.size, bool(res.converged))
+    rows = []
+    for j, name in enumerate(names):
+        b, se, p = float(res.params[j + 1]), float(res.bse[j + 1]), float(res.pvalues[j + 1])
+        with np.errstate(over="ignore", invalid="ignore"):
+            rows.append({"name": name, "coef": _num(b), "se": _num(se), "odds_ratio": _num(np.exp(b)),
+                         "or_ci_low": _num(np.exp(ci[j + 1, 0])), "or_ci_high": _num(np.exp(ci[j + 1, 1])),
+                         "lr_chi2": _num(stats.chi2.isf(p, 1)) if np.isfinite(p) else None,
+                         "lr_pvalue": _num(p), "ci_method": "profile penalised likelihood"})
+    return fit, rows
+
+
+def separation(y: np.ndarray, z: np.ndarray, names: Sequence[str]) -> dict:
+    """Whether the classes ``y`` are (quasi-)completely separated by a combination of the columns
+    of ``z`` (with an intercept), by the linear program of Konis (2007)
+    (``firthmodels.detect_separation``): ``separated`` and, per component, ``"+inf"``, ``"-inf"``
+    (the maximum-likelihood coefficient runs to that infinity) or ``"finite"``."""
+    from firthmodels import detect_separation
+    r = detect_separation(np.asarray(z, float), np.asarray(y, int), fit_intercept=True)
+    word = {1: "+inf", -1: "-inf", 0: "finite"}
+    return {"separated": bool(r.separation),
+            "directions": {n: word[int(d)] for n, d in zip(names, np.asarray(r.directions)[:len(names)])}}
+
+
 def cv_auc(y: np.ndarray, z: np.ndarray, *, folds: int = RISK_DEFAULTS["folds"], seed: int = 0,
            boosting: Mapping | None = None) -> dict:
     """Out-of-fold AUC of the logistic model and of gradient-boosted trees on the same stratified
@@ -160,19 +213,35 @@ def _one_fit(df: pd.DataFrame, confidence: float, seed: int, settings: Mapping) 
         out["status"] = "not fitted: fewer than 2 landings in a class"
         return out
     z, sd = standardise(df)
-    fit, rows = fit_logistic(y, z, COMPONENTS, confidence, maxiter=int(settings["newton_maxiter"]))
+    maxiter = int(settings["newton_maxiter"])
+    fit, rows = fit_logistic(y, z, COMPONENTS, confidence, maxiter=maxiter)
     out["cv"] = cv_auc(y, z, folds=int(settings["folds"]), seed=seed, boosting=settings["boosting"])
-    if not fit.converged:  # (quasi-)separation: the maximum-likelihood estimate does not exist
-        out["status"] = ("not estimable: the fit does not converge (the classes are separated by a combination "
-                         "of the components, typical of few landings per component)")
-        return out
-    for r, s in zip(rows, sd):
+    out["separation"] = separation(y, z, COMPONENTS)
+    ffit, frows = fit_firth(y, z, COMPONENTS, confidence, maxiter=maxiter)
+    for r, s in zip(rows + frows, list(sd) * 2):
         r["sd_deg"] = float(s)
-    order = sorted(range(len(rows)), key=lambda j: (rows[j]["lr_pvalue"] is None, rows[j]["lr_pvalue"] or 0.0))
-    out.update({"status": "fitted", "intercept": float(fit.params[0]), "log_likelihood": fit.llf,
-                "components": rows, "params": [_num(v) for v in fit.params],
-                "cov": [[_num(v) for v in r] for r in fit.cov], "most_influential": [COMPONENTS[j] for j in order[:2]]})
+    out["firth"] = _block(ffit, frows) if ffit.converged else {"status": "not converged"}
+    mle = fit.converged and not out["separation"]["separated"]
+    out["maximum_likelihood"] = _block(fit, rows) if mle else \
+        {"status": "does not exist: the classes are separated by a combination of the components"}
+    if mle:
+        out.update({"status": "fitted", "estimator": "maximum likelihood", **_block(fit, rows)})
+    elif ffit.converged:
+        out.update({"status": "fitted", "estimator": "Firth (the classes are separated: no maximum-likelihood "
+                                                     "estimate exists)", **_block(ffit, frows)})
+    else:
+        out["status"] = ("not estimable: neither the maximum-likelihood nor the Firth fit converges within "
+                         f"{maxiter} Newton iterations")
     return out
+
+
+def _block(fit: LogisticFit, rows: list) -> dict:
+    """The reported fields of one fit: intercept, log likelihood, components, params, cov and the
+    two most influential components (smallest likelihood-ratio p)."""
+    order = sorted(range(len(rows)), key=lambda j: (rows[j]["lr_pvalue"] is None, rows[j]["lr_pvalue"] or 0.0))
+    return {"intercept": float(fit.params[0]), "log_likelihood": fit.llf, "components": rows,
+            "params": [_num(v) for v in fit.params], "cov": [[_num(v) for v in r] for r in fit.cov],
+            "most_influential": [COMPONENTS[j] for j in order[:2]]}
 
 
 def risk_analysis(classification: pd.DataFrame, *, confidence: float = 0.95, seed: int = 0,
@@ -185,6 +254,9 @@ def risk_analysis(classification: pd.DataFrame, *, confidence: float = 0.95, see
     inc = classification[classification["included"].astype(bool)]
     unc = inc["numerically_uncertain"].astype(bool) if "numerically_uncertain" in inc else \
         pd.Series(False, index=inc.index)
+    every = _one_fit(inc, confidence, seed, s)
+    # without uncertain landings the second fit is the first (same landings, same folds)
+    without = _one_fit(inc[~unc], confidence, seed, s) if unc.any() else copy.deepcopy(every)
     return {"components": list(COMPONENTS), "confidence": float(confidence), "cv_seed": int(seed), "settings": s,
             "n_uncertain": int(unc.sum()), "uncertain_indices": inc.loc[unc, "index"].astype(int).tolist(),
-            "all": _one_fit(inc, confidence, seed, s), "without_uncertain": _one_fit(inc[~unc], confidence, seed, s)}
+            "all": every, "without_uncertain": without}
