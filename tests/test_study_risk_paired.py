@@ -110,7 +110,7 @@ def test_a_separated_sample_is_detected_and_fitted_by_firth():
     """Few landings whose classes a component splits exactly: no maximum-likelihood estimate
     exists, the separation is detected with its direction (trunk's coefficient runs to +inf), and
     the reported fit is Firth's, finite, with the trunk's odds ratio above 1 and its profile
-    interval excluding 1 (the penalised LR test rejects no effect)."""
+    interval excluding 1 (the penalised LR test rejects no effect; here lower bound 2.0, p 8e-4)."""
     rng = np.random.default_rng(9)
     z = rng.standard_normal((20, 7))
     df = pd.DataFrame(z * 9.0, columns=list(COMPONENTS))
@@ -153,9 +153,10 @@ def test_firth_on_a_two_by_two_table_is_the_haldane_corrected_odds_ratio():
 
 def test_firth_and_maximum_likelihood_agree_on_a_large_sample():
     """Firth's bias correction is O(1/n): on 3000 landings from a known model the two estimates
-    differ by less than a tenth of the standard error in every coefficient (here at most 0.02
-    SE), the Firth intervals also cover the true coefficients, and the maximum-likelihood fit is
-    the one reported."""
+    differ by less than a tenth of the standard error in every coefficient (here at most 0.07
+    SE), the Firth intervals also cover the true coefficients (the nearest lies 0.006 inside, in
+    the coefficient, against fits converged to 1e-8), and the maximum-likelihood fit is the one
+    reported."""
     from skiacl.study.risk import fit_firth
     z, y = simulate(3000, 1)
     fit, rows = fit_logistic(y, z, COMPONENTS, confidence=0.99)

@@ -122,7 +122,8 @@ def fit_firth(y: np.ndarray, z: np.ndarray, names: Sequence[str], confidence: fl
     1e-8). Returns the fit (its ``cov`` the inverse penalised Fisher information, its ``llf`` the
     penalised log likelihood) and per component the dict of :func:`fit_logistic` with the
     interval from the profile penalised likelihood and the penalised likelihood-ratio test
-    (``lr_chi2`` the chi-square, 1 df, of its p-value), plus ``ci_method``."""
+    (``lr_chi2`` the chi-square, 1 df, of its p-value; both None where the fit without the
+    component does not converge), plus ``ci_method``."""
     import statsmodels.api as sm
     from firthmodels.adapters.statsmodels import FirthLogit
     from scipy import stats
