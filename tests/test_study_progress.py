@@ -79,6 +79,9 @@ def test_only_finished_shards_of_this_config_count_and_pairs_are_common_landings
     for i, d in r["peak_difference_per_landing"].items():
         want = cn.loc[cn["index"] == i, "peak_acl_max"].item() - cb.loc[cb["index"] == i, "peak_acl_max"].item()
         assert d == pytest.approx(want, abs=1e-9)
+    # the noise variant also says whether it reached base's optimum (same_optimum, tested in
+    # test_study_risk_paired); the rest is compare_pair of the two tables
+    assert r.pop("same_optimum")["n"] == r["n_paired"]
     assert r == compare_pair(cb, cn, confidence=conf)
 
 

@@ -244,3 +244,28 @@ def test_compare_pair_counts_discordant_landings_each_way():
     assert out["mcnemar_exact_pvalue"] == 1.0 and out["fraction_difference"] == 0.0
     assert out["peak_difference"]["n"] == 5 and out["peak_difference"]["n_zero"] == 1
     assert paired_table([True, False], [True, True]) == (1, 0, 1, 0)
+
+
+def test_same_optimum_tells_one_optimum_from_another_by_j2():
+    """Base and the noise variant solve one problem: a landing whose J2 agree within SAME_J2
+    (relative) reached the same optimum, else another. Counted by hand on six landings, one
+    excluded; only the noise-floor variant gets the count."""
+    from skiacl.ocp.multistart import SAME_J2
+    from skiacl.study.paired import compare_variants, same_optimum
+    base = pd.DataFrame({"index": range(6), "included": [True] * 5 + [False],
+                         "injury_prone": [True, False, False, False, False, False],
+                         "objective": [0.040, 0.030, 0.050, 0.020, 0.010, np.nan],
+                         "peak_acl_max": [2500.0, 1500.0, 1900.0, 500.0, 100.0, np.nan]})
+    noise = base.copy()
+    noise["objective"] = [0.040 * (1 + 0.5 * SAME_J2), 0.027, 0.055, 0.020, 0.010 * (1 - 2 * SAME_J2), np.nan]
+    noise["peak_acl_max"] = [2510.0, 1300.0, 2200.0, 500.0, 40.0, np.nan]
+    noise["injury_prone"] = [True, False, True, False, False, False]
+    o = same_optimum(base, noise)
+    assert (o["n"], o["n_same_optimum"], o["n_variant_lower_j2"], o["n_base_lower_j2"]) == (5, 2, 2, 1)
+    assert o["same_optimum_indices"] == [0, 3]
+    assert o["median_abs_peak_difference_same_optimum"] == pytest.approx(5.0)  # |10|, |0|
+    assert o["median_abs_peak_difference_other_optimum"] == pytest.approx(200.0)  # |-200|, |300|, |-60|
+    assert o["max_abs_rel_j2_difference"] == pytest.approx(0.1)  # landing 1: 0.027 against 0.030
+    other = base.assign(objective=base["objective"] * 2)  # another problem: its J2 are not compared
+    out = compare_variants({"base": base, "noise": noise, "other": other}, noise_floor="noise")
+    assert out["variants"]["noise"]["same_optimum"] == o and "same_optimum" not in out["variants"]["other"]

@@ -235,6 +235,11 @@ def paired_caption(paired: Mapping, synthetic: bool) -> str:
         text += (f" Shaded: the central 95 % of the changes of the noise-floor variant ({nf}), which differs from "
                  "base only in a solver option that must not change the answer: the numerical uncertainty of a "
                  "paired comparison.")
+        so = paired["variants"].get(nf, {}).get("same_optimum")
+        if so and so["n"]:
+            text += (f" The two runs reached the same optimum (J2 within {100 * so['same_j2']:.2g} %) on "
+                     f"{so['n_same_optimum']} of {so['n']} landings; on the others they found different local "
+                     "optima of the same problem, which is what the noise floor measures.")
     for v, r in paired["variants"].items():
         fd = r["fraction_difference"]
         if fd is None or not np.isfinite(fd):

@@ -29,7 +29,7 @@ from ..variants import all_solve_sources, certified_shard_hash, final_shard_path
 from .analysis import landing_summary
 from .environment import Log, stamp
 
-__all__ = ["finished_landings", "study_progress", "progress_lines"]
+__all__ = ["finished_landings", "study_progress", "progress_lines", "same_optimum_line"]
 
 
 def finished_landings(name: str, cfg: Mapping, sources: Mapping, results: str | os.PathLike) \
@@ -103,6 +103,17 @@ def _pct(x, signed: bool = False) -> str:
     return "n/a" if x is None or x != x else (f"{100 * x:+.1f} %" if signed else f"{100 * x:.1f} %")
 
 
+def same_optimum_line(o: Mapping) -> str:
+    """One line on whether base and the noise-floor variant reached the same optimum
+    (:func:`skiacl.study.paired.same_optimum`)."""
+    med = lambda v: "n/a" if v is None else f"{v:.0f} N"  # noqa: E731
+    j2 = "n/a" if o["median_abs_rel_j2_difference"] is None else f"{100 * o['median_abs_rel_j2_difference']:.2g} %"
+    return (f"same optimum as base (J2 within {100 * o['same_j2']:.2g} %) on {o['n_same_optimum']} of {o['n']}; "
+            f"lower J2 in the noise variant on {o['n_variant_lower_j2']}, in base on {o['n_base_lower_j2']}; median "
+            f"|J2 difference| {j2}; median |peak difference| {med(o['median_abs_peak_difference_same_optimum'])} at "
+            f"the same optimum, {med(o['median_abs_peak_difference_other_optimum'])} at another")
+
+
 def _landings(n: int) -> str:
     """"1 landing", "n landings"."""
     return f"{n} landing" + ("" if n == 1 else "s")
@@ -137,4 +148,6 @@ def progress_lines(p: Mapping) -> list[str]:
             if "above_noise_floor" in r:
                 line += f"; above the noise floor: {r['above_noise_floor']} (p {r['noise_abs_change_pvalue']:.3g})"
             lines.append(line)
+            if "same_optimum" in r:
+                lines.append("    " + same_optimum_line(r["same_optimum"]))
     return lines

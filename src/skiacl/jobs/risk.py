@@ -12,6 +12,7 @@ from ..study.risk import risk_analysis
 from .analysis import read_classification
 from .environment import Log, stamp, write_json
 from .figures import figure_context, save_outputs
+from .progress import same_optimum_line
 
 __all__ = ["run_risk_model", "run_compare_variants"]
 
@@ -62,6 +63,8 @@ def run_compare_variants(classification_csvs: Sequence[str | os.PathLike], varia
             f"{r['fraction_difference_ci_high']:+.3f}); peak shift HL {pd_.get('hl_shift')} N "
             f"({pd_.get('hl_ci_low')} to {pd_.get('hl_ci_high')}), Wilcoxon p {pd_.get('pvalue')}"
             + (f"; above the noise floor: {r['above_noise_floor']}" if "above_noise_floor" in r else ""))
+        if "same_optimum" in r:
+            log(f"{v} (the noise floor): {same_optimum_line(r['same_optimum'])}")
     fig = fig_paired(out, tables["base"], caption_note=note)
     save_outputs(fig, out_pdf, caption_txt, paired_caption(out, syn), dpi, log)
     return out

@@ -16,7 +16,10 @@ comparison is therefore paired, landing by landing, over the landings included i
   paired comparison. Another variant's effect is above it when its per-landing changes are
   larger in size than the noise variant's on the same landings: the one-sided Wilcoxon
   signed-rank test of |d_variant| - |d_noise| (p < 0.05); the landings whose class changed are
-  compared the same way (McNemar exact on "changed class", variant against noise);
+  compared the same way (McNemar exact on "changed class", variant against noise). The noise
+  variant solves the very problem base solves, so its J2 says whether the two runs found the
+  same optimum (``same_optimum``: J2 within :data:`skiacl.ocp.multistart.SAME_J2`, relative, of
+  base's) or different local optima, and how the peak differences split between the two;
 * **peak ACL force:** the per-landing difference d = P_variant - P_base (N, the deciding peak);
   the Wilcoxon signed-rank test (``scipy.stats.wilcoxon``) and the Hodges-Lehmann shift (the
   median of the Walsh averages (d_i + d_j)/2, i <= j) with its distribution-free interval: the
@@ -28,8 +31,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from ..ocp.multistart import SAME_J2
+
 __all__ = ["paired_table", "mcnemar_exact", "newcombe_paired_ci", "signed_rank_cdf", "hodges_lehmann",
-           "wilcoxon_hl", "compare_pair", "against_noise_floor", "compare_variants"]
+           "wilcoxon_hl", "compare_pair", "against_noise_floor", "same_optimum", "compare_variants"]
 
 
 def paired_table(base: np.ndarray, variant: np.ndarray) -> tuple[int, int, int, int]:
@@ -159,6 +164,30 @@ def against_noise_floor(r: dict, noise: dict, alpha: float = 0.05) -> dict:
             "above_noise_floor": bool(p < alpha)}
 
 
+def same_optimum(base: pd.DataFrame, variant: pd.DataFrame, same_j2: float = SAME_J2) -> dict:
+    """Whether two runs of the same problem (base and the noise-floor variant: classification
+    tables with index, included, objective = J2, peak_acl_max) reached the same optimum, over the
+    landings included in both: the count whose J2 agree within ``same_j2`` (relative to base's;
+    one optimum to IPOPT's tolerance), the counts where the variant's or base's J2 is lower by
+    more, the median and largest |J2 difference| / J2 of base, and the median |peak difference|
+    (N) over the landings of the same optimum and over the others (None where there are none)."""
+    cols = ["index", "included", "objective", "peak_acl_max"]
+    m = base[cols].merge(variant[cols], on="index", suffixes=("_b", "_v"), validate="one_to_one")
+    m = m[m["included_b"].astype(bool) & m["included_v"].astype(bool)]
+    jb, jv = m["objective_b"].to_numpy(float), m["objective_v"].to_numpy(float)
+    rel = (jv - jb) / np.abs(jb)
+    dp = np.abs(m["peak_acl_max_v"].to_numpy(float) - m["peak_acl_max_b"].to_numpy(float))
+    same = np.abs(rel) <= same_j2
+    med = lambda x: float(np.median(x)) if x.size else None  # noqa: E731
+    return {"n": int(len(m)), "same_j2": float(same_j2), "n_same_optimum": int(same.sum()),
+            "n_variant_lower_j2": int((rel < -same_j2).sum()), "n_base_lower_j2": int((rel > same_j2).sum()),
+            "same_optimum_indices": m.loc[same, "index"].astype(int).tolist(),
+            "median_abs_rel_j2_difference": med(np.abs(rel)),
+            "max_abs_rel_j2_difference": float(np.max(np.abs(rel))) if rel.size else None,
+            "median_abs_peak_difference_same_optimum": med(dp[same]),
+            "median_abs_peak_difference_other_optimum": med(dp[~same])}
+
+
 def compare_variants(tables: dict, *, noise_floor: str | None = None, confidence: float = 0.95) -> dict:
     """Every variant of ``tables`` (name -> classification table, ``base`` first) against base,
     each also against the noise floor when a noise-floor variant is named."""
@@ -170,4 +199,6 @@ def compare_variants(tables: dict, *, noise_floor: str | None = None, confidence
         for name, r in out.items():
             if name != noise_floor:
                 r.update(against_noise_floor(r, out[noise_floor]))
+        if "objective" in base and "objective" in tables[noise_floor]:
+            out[noise_floor]["same_optimum"] = same_optimum(base, tables[noise_floor])
     return {"variants": out, "noise_floor_variant": noise_floor, "confidence": float(confidence)}
