@@ -262,6 +262,14 @@ def test_same_optimum_tells_one_optimum_from_another_by_j2():
     noise["injury_prone"] = [True, False, True, False, False, False]
     o = same_optimum(base, noise)
     assert (o["n"], o["n_same_optimum"], o["n_variant_lower_j2"], o["n_base_lower_j2"]) == (5, 2, 2, 1)
+    assert o["same_optimum_includes_mesh_error"] is False
+    # with mesh errors of J2: landing 2 (0.050 against 0.055) lies within 0.001 x 0.050 + 0.003 + 0.002
+    # of base's, landing 1 (0.030 against 0.027) not within 0.001 x 0.030 + 0.002
+    eb, en = base.assign(objective_error=[0.0, 0.002, 0.003, 0.0, 0.0, np.nan]), \
+        noise.assign(objective_error=[0.0, 0.0, 0.002, 0.0, np.nan, np.nan])
+    oe = same_optimum(eb, en)
+    assert oe["same_optimum_includes_mesh_error"] is True
+    assert oe["same_optimum_indices"] == [0, 2, 3] and (oe["n_variant_lower_j2"], oe["n_base_lower_j2"]) == (2, 0)
     assert o["same_optimum_indices"] == [0, 3]
     assert o["median_abs_peak_difference_same_optimum"] == pytest.approx(5.0)  # |10|, |0|
     assert o["median_abs_peak_difference_other_optimum"] == pytest.approx(200.0)  # |-200|, |300|, |-60|

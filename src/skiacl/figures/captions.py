@@ -237,7 +237,9 @@ def paired_caption(paired: Mapping, synthetic: bool) -> str:
                  "paired comparison.")
         so = paired["variants"].get(nf, {}).get("same_optimum")
         if so and so["n"]:
-            text += (f" The two runs reached the same optimum (J2 within {100 * so['same_j2']:.2g} %) on "
+            text += (f" The two runs reached the same optimum (J2 within {100 * so['same_j2']:.2g} %"
+                     + (" plus both runs' mesh errors of J2" if so.get("same_optimum_includes_mesh_error") else "")
+                     + f") on "
                      f"{so['n_same_optimum']} of {so['n']} landings; on the others they found different local "
                      "optima of the same problem, which is what the noise floor measures.")
     for v, r in paired["variants"].items():

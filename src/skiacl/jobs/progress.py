@@ -108,7 +108,8 @@ def same_optimum_line(o: Mapping) -> str:
     (:func:`skiacl.study.paired.same_optimum`)."""
     med = lambda v: "n/a" if v is None else f"{v:.0f} N"  # noqa: E731
     j2 = "n/a" if o["median_abs_rel_j2_difference"] is None else f"{100 * o['median_abs_rel_j2_difference']:.2g} %"
-    return (f"same optimum as base (J2 within {100 * o['same_j2']:.2g} %) on {o['n_same_optimum']} of {o['n']}; "
+    within = f"J2 within {100 * o['same_j2']:.2g} %" + (" plus both mesh errors" if o.get("same_optimum_includes_mesh_error") else "")
+    return (f"same optimum as base ({within}) on {o['n_same_optimum']} of {o['n']}; "
             f"lower J2 in the noise variant on {o['n_variant_lower_j2']}, in base on {o['n_base_lower_j2']}; median "
             f"|J2 difference| {j2}; median |peak difference| {med(o['median_abs_peak_difference_same_optimum'])} at "
             f"the same optimum, {med(o['median_abs_peak_difference_other_optimum'])} at another")

@@ -19,7 +19,8 @@ comparison is therefore paired, landing by landing, over the landings included i
   compared the same way (McNemar exact on "changed class", variant against noise). The noise
   variant solves the very problem base solves, so its J2 says whether the two runs found the
   same optimum (``same_optimum``: J2 within :data:`skiacl.ocp.multistart.SAME_J2`, relative, of
-  base's) or different local optima, and how the peak differences split between the two;
+  base's, plus both runs' mesh errors of J2) or different local optima, and how the peak
+  differences split between the two;
 * **peak ACL force:** the per-landing difference d = P_variant - P_base (N, the deciding peak);
   the Wilcoxon signed-rank test (``scipy.stats.wilcoxon``) and the Hodges-Lehmann shift (the
   median of the Walsh averages (d_i + d_j)/2, i <= j) with its distribution-free interval: the
@@ -166,21 +167,33 @@ def against_noise_floor(r: dict, noise: dict, alpha: float = 0.05) -> dict:
 
 def same_optimum(base: pd.DataFrame, variant: pd.DataFrame, same_j2: float = SAME_J2) -> dict:
     """Whether two runs of the same problem (base and the noise-floor variant: classification
-    tables with index, included, objective = J2, peak_acl_max) reached the same optimum, over the
-    landings included in both: the count whose J2 agree within ``same_j2`` (relative to base's;
-    one optimum to IPOPT's tolerance), the counts where the variant's or base's J2 is lower by
-    more, the median and largest |J2 difference| / J2 of base, and the median |peak difference|
-    (N) over the landings of the same optimum and over the others (None where there are none)."""
+    tables with index, included, objective = J2, peak_acl_max and, when refined,
+    objective_error) reached the same optimum, over the landings included in both.
+
+    Two J2 values are one optimum when they differ by at most ``same_j2`` x |J2 of base| (IPOPT's
+    tolerance, as certification compares starts) plus both runs' J2 errors (``objective_error``,
+    the change of J2 between their last two mesh levels; 0 where absent): each run refines on a
+    mesh around its own landing, so the same optimum may show two J2 that differ by their
+    discretisation errors. Returns the count of the same optimum, the counts where the variant's
+    or base's J2 is lower by more, the median and largest |J2 difference| / |J2 of base|, and the
+    median |peak difference| (N) over the landings of the same optimum and over the others (None
+    where there are none)."""
     cols = ["index", "included", "objective", "peak_acl_max"]
-    m = base[cols].merge(variant[cols], on="index", suffixes=("_b", "_v"), validate="one_to_one")
+    ecol = "objective_error" if "objective_error" in base and "objective_error" in variant else None
+    m = base[cols + ([ecol] if ecol else [])].merge(variant[cols + ([ecol] if ecol else [])], on="index",
+                                                    suffixes=("_b", "_v"), validate="one_to_one")
     m = m[m["included_b"].astype(bool) & m["included_v"].astype(bool)]
     jb, jv = m["objective_b"].to_numpy(float), m["objective_v"].to_numpy(float)
+    err = (np.nan_to_num(np.abs(m[f"{ecol}_b"].to_numpy(float))) + np.nan_to_num(np.abs(m[f"{ecol}_v"].to_numpy(float)))
+           if ecol else np.zeros(len(m)))
     rel = (jv - jb) / np.abs(jb)
     dp = np.abs(m["peak_acl_max_v"].to_numpy(float) - m["peak_acl_max_b"].to_numpy(float))
-    same = np.abs(rel) <= same_j2
+    tol = same_j2 + err / np.abs(jb)
+    same = np.abs(rel) <= tol
     med = lambda x: float(np.median(x)) if x.size else None  # noqa: E731
     return {"n": int(len(m)), "same_j2": float(same_j2), "n_same_optimum": int(same.sum()),
-            "n_variant_lower_j2": int((rel < -same_j2).sum()), "n_base_lower_j2": int((rel > same_j2).sum()),
+            "same_optimum_includes_mesh_error": ecol is not None,
+            "n_variant_lower_j2": int((rel < -tol).sum()), "n_base_lower_j2": int((rel > tol).sum()),
             "same_optimum_indices": m.loc[same, "index"].astype(int).tolist(),
             "median_abs_rel_j2_difference": med(np.abs(rel)),
             "max_abs_rel_j2_difference": float(np.max(np.abs(rel))) if rel.size else None,
