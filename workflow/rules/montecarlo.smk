@@ -19,7 +19,9 @@ rule perturbations:
 
 
 rule shard:
-    """Solve OP_per for the landings of shard k, [k*size, min(n, (k+1)*size)), one HDF5 file."""
+    """Solve OP_per for the landings of shard k, [k*size, min(n, (k+1)*size)), one HDF5 file;
+    every landing checkpointed as it is solved (shard_k.partial/), so that an interrupted job,
+    run again, solves only the landings it had not finished."""
     input:
         reference=referenced("reference.h5"),
         perturbations="results/{variant}/perturbations.csv",
@@ -28,6 +30,8 @@ rule shard:
     params:
         cfg=shard_params,
         index_range=shard_range,
+        # each landing stored as soon as it is solved; a rerun after a crash solves only the rest
+        checkpoint_dir=lambda w: f"results/{w.variant}/shards/shard_{w.k}.partial",
     threads: 1
     # scheduled before the light figure, coherence and animation jobs that become ready with the
     # reference, so that all shards are handed to the executor together (one SLURM array job)

@@ -9,7 +9,7 @@ with job_environment(snakemake.log[0], snakemake.threads) as log:
 
     start, stop = snakemake.params.index_range
     run_shard(snakemake.output[0], snakemake.input.reference, snakemake.input.perturbations,
-              snakemake.params.cfg, start=start, stop=stop,
+              snakemake.params.cfg, start=start, stop=stop, checkpoint_dir=snakemake.params.checkpoint_dir,
               extra_provenance={"variant": snakemake.wildcards.variant, "shard": int(snakemake.wildcards.k),
                                 "rule": snakemake.rule},
               log=log)

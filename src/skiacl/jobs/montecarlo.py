@@ -4,6 +4,7 @@ the study; plus :func:`solve_landing`, one landing solved again as its shard job
 from __future__ import annotations
 
 import os
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -25,7 +26,8 @@ from ..ocp.multistart import Auditor
 from ..ocp.settings import POSTURE
 from ..study.audit import audit_sample
 from ..study.perturbations import draw_perturbations, perturbation, perturbation_table
-from ..study.store import content_hash, merge_shards, read_landings, read_provenance, rewrite_shard, write_shard
+from ..study.store import (content_hash, merge_shards, read_landings, read_provenance, rewrite_shard,
+                           verify_content, write_shard)
 from ..variants import shard_config, shard_ranges, solve_sources, variant_configs
 from .environment import Log, stamp, write_csv
 
@@ -72,22 +74,44 @@ def perturbed_problem(cfg: Mapping, reference_h5: str | os.PathLike, *, print_le
 
 def run_shard(out_h5: str | os.PathLike, reference_h5: str | os.PathLike, perturbations_csv: str | os.PathLike,
               cfg: Mapping, *, start: int, stop: int, extra_provenance: Mapping | None = None,
-              log: Log = stamp) -> list:
+              checkpoint_dir: str | os.PathLike | None = None, log: Log = stamp) -> int:
     """Solve OP_per for the landings [start, stop): OP_per is built once for the reference, then
     each landing is solved from its perturbation; a failed solve is stored with its status. Writes
     one HDF5 shard (``skiacl.study.store.write_shard``, atomic). ``cfg`` is
     :func:`skiacl.variants.shard_config`. The audited landings (``study.audit``) are also solved
     from the audit's starts, into their attempts. Certification is the next job's
-    (:func:`run_certify`)."""
+    (:func:`run_certify`).
+
+    With ``checkpoint_dir`` every landing is stored as soon as it is solved, as a one-landing
+    shard ``landing_<i>.h5`` there (atomic), and the shard is their merge
+    (:func:`skiacl.study.store.merge_shards`); the directory is removed after. A job that was
+    interrupted (a crash, a killed session, a preempted cluster job) and is run again solves only
+    the landings without a checkpoint of the same provenance (:func:`_checkpointed`). Each
+    landing's solve depends only on its own perturbation and the reference, so a resumed shard
+    holds the same landings as one run straight through (tested). Returns the number of landings
+    solved here (not resumed)."""
     start, stop = int(start), int(stop)
     study = cfg["study"]
     eps = perturbations_for(perturbations_csv, start, stop, study["seed"], study["sd_deg"])
-    t0 = time.perf_counter()
-    problem = perturbed_problem(cfg, reference_h5, log=log)
-    log(f"OP_per built in {time.perf_counter() - t0:.1f} s; solving landings [{start}, {stop})")
+    extra = {"kind_of_run": "OP_per shard", "root_seed": int(study["seed"]), "index_start": start,
+             "index_stop": stop, "model_hash": cfg["model_hash"], "reference_sha256": sha256_file(reference_h5),
+             **software_versions(), **dict(extra_provenance or {})}
+    prov = provenance(cfg, extra=extra, timestamp=False)
+    cp = Path(checkpoint_dir) if checkpoint_dir is not None else None
+    done = _checkpointed(cp, prov, start, stop, log) if cp is not None else {}
+    todo = [i for i in range(start, stop) if i not in done]
     results, n = [], stop - start
-    audited, auditor = _audit_plan(cfg, problem, start, stop, log)
+    if todo:
+        t0 = time.perf_counter()
+        problem = perturbed_problem(cfg, reference_h5, log=log)
+        log(f"OP_per built in {time.perf_counter() - t0:.1f} s; solving landings [{start}, {stop})"
+            + (f", {len(done)} of them resumed from {cp}" if done else ""))
+        audited, auditor = _audit_plan(cfg, problem, start, stop, log)
     for k, i in enumerate(range(start, stop)):
+        if i in done:
+            log(f"landing {k + 1} of {n} (global index {i}): resumed from its checkpoint {done[i]} "
+                "(solved by an earlier, interrupted run of this job)")
+            continue
         res = problem.solve(eps[k], index=i)
         rec = res.record
         if i in audited:  # the classification-stability audit: independent starts, in the attempts
@@ -101,15 +125,54 @@ def run_shard(out_h5: str | os.PathLike, reference_h5: str | os.PathLike, pertur
         log(f"landing {k + 1} of {n} (global index {i}): {rec.status} ({rec.return_status}), "
             f"{rec.iterations} iterations, {rec.wall_seconds:.1f} s; peak ACL R {fin.analysis.peak_acl[0]:.0f} N, "
             f"L {fin.analysis.peak_acl[1]:.0f} N{mesh_note}; attempts {';'.join(rec.attempts)}")
-        results.append(res)
-    extra = {"kind_of_run": "OP_per shard", "root_seed": int(study["seed"]), "index_start": start,
-             "index_stop": stop, "model_hash": cfg["model_hash"], "reference_sha256": sha256_file(reference_h5),
-             **software_versions(), **dict(extra_provenance or {})}
-    prov = provenance(cfg, extra=extra, timestamp=False)
-    write_shard(out_h5, results, prov, index_range=(start, stop))
-    ok = sum(r.record.ok for r in results)
-    log(f"wrote {out_h5}: {ok} of {n} landings converged or acceptable")
-    return results
+        if cp is not None:
+            write_shard(_checkpoint_path(cp, i), [res], {**prov, "index_start": i, "index_stop": i + 1},
+                        index_range=(i, i + 1))
+        else:
+            results.append(res)
+    if cp is None:
+        write_shard(out_h5, results, prov, index_range=(start, stop))
+    else:
+        merge_shards([_checkpoint_path(cp, i) for i in range(start, stop)], out_h5,
+                     expected_config_hash=prov["config_hash"], expected_range=(start, stop),
+                     strict_keys=("config_hash", "root_seed", "reference_sha256"))
+        shutil.rmtree(cp)
+    ok = int(read_landings(out_h5)["status"].isin(["converged", "acceptable"]).sum())
+    log(f"wrote {out_h5}: {ok} of {n} landings converged or acceptable"
+        + (f" ({len(done)} resumed from checkpoints)" if done else ""))
+    return len(todo)
+
+
+def _checkpoint_path(cp: Path, i: int) -> Path:
+    """The checkpoint file of global landing ``i`` in directory ``cp``."""
+    return cp / f"landing_{int(i)}.h5"
+
+
+def _checkpointed(cp: Path, prov: Mapping, start: int, stop: int, log: Log) -> dict:
+    """{i: path} of the landings of [start, stop) with a checkpoint in ``cp`` that this job can
+    reuse: its content checksum holds, and its config hash, reference checksum and seed are the
+    job's, and it holds landing i alone. Any other file is named in the log and solved again."""
+    out: dict = {}
+    if not cp.is_dir():
+        return out
+    keys = ("config_hash", "reference_sha256", "root_seed")
+    for i in range(start, stop):
+        p = _checkpoint_path(cp, i)
+        if not p.exists():
+            continue
+        try:
+            verify_content(p)
+            got = read_provenance(p)
+            same = all(got.get(k) == prov[k] for k in keys) and \
+                (int(got["index_start"]), int(got["index_stop"])) == (i, i + 1)
+        except Exception as exc:  # unreadable: solved again, never trusted
+            log(f"checkpoint {p} is not usable ({type(exc).__name__}: {exc}); landing {i} is solved again")
+            continue
+        if same:
+            out[i] = p
+        else:
+            log(f"checkpoint {p} belongs to another configuration or reference; landing {i} is solved again")
+    return out
 
 
 def _audit_plan(cfg: Mapping, problem, start: int, stop: int, log: Log) -> tuple[set, Any]:
