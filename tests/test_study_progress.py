@@ -14,7 +14,7 @@ import yaml
 from skiacl.config import load_workflow_config
 from skiacl.jobs.analysis import landing_summary
 from skiacl.jobs.montecarlo import certify_provenance
-from skiacl.jobs.progress import study_progress
+from skiacl.jobs.progress import progress_lines, study_progress
 from skiacl.study.classify import classify, summary
 from skiacl.study.paired import compare_pair
 from skiacl.study.store import read_landings, write_shard
@@ -60,6 +60,17 @@ def test_only_finished_shards_of_this_config_count_and_pairs_are_common_landings
     vb, vn = p["variants"]["base"], p["variants"]["noise"]
     assert (vb["finished"], vb["missing"], vb["stale"]) == ([0, 1], [2], [])
     assert (vn["finished"], vn["missing"], vn["stale"]) == ([0], [1], [2])
+    assert vb["checkpointed_landings"] == {} and vn["checkpointed_landings"] == {}
+    # a shard job under way: its landing checkpoints are counted, and nothing else changes
+    cp = res / "base" / "shards" / "shard_2.partial"
+    cp.mkdir(parents=True)
+    write_shard(cp / "landing_4.h5", [fake_result(4)], {"config": "{}", "config_hash": sources["base"]["shard_hash"]},
+                index_range=(4, 5))
+    q = study_progress(cfg, res, log=lambda m: None)
+    assert q["variants"]["base"]["checkpointed_landings"] == {2: 1}
+    assert json.dumps(q["variants"]["base"]["summary"], sort_keys=True) == \
+        json.dumps(p["variants"]["base"]["summary"], sort_keys=True)
+    assert "shard 2 under way (1 landing stored)" in "\n".join(progress_lines(q))
     # the base summary is that of exactly its four finished landings
     df = read_landings(base[0]).merge(read_landings(base[1]), how="outer")
     thr, conf = cfg["study"]["threshold"], cfg["study"]["confidence"]

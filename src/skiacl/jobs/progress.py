@@ -36,13 +36,16 @@ def finished_landings(name: str, cfg: Mapping, sources: Mapping, results: str | 
         -> tuple[pd.DataFrame | None, dict]:
     """The landing table (as :func:`skiacl.study.store.read_landings`) of variant ``name``'s
     finished shards, or None if none is finished, and the shards' state: ``finished``, ``stale``
-    (a file of another config), ``solved_not_certified`` and ``missing`` shard numbers.
+    (a file of another config), ``solved_not_certified`` and ``missing`` shard numbers, and for a
+    missing shard whose job has stored landing checkpoints, their count
+    (``checkpointed_landings``, {shard: landings}; not counted in any number until the shard is written).
     A shard's file is the variant's :func:`skiacl.variants.final_shard_paths`; it counts when its
     ``config_hash`` and, certified, its ``certify_config_hash`` are this config's."""
     src = sources[name]
     paths = final_shard_paths(name, cfg, sources, results)
     cert_hash = certified_shard_hash(src["certify"]) if src["certify"] else None
-    state: dict = {"n_shards": len(paths), "finished": [], "stale": [], "solved_not_certified": [], "missing": []}
+    state: dict = {"n_shards": len(paths), "finished": [], "stale": [], "solved_not_certified": [], "missing": [],
+                   "checkpointed_landings": {}}
     frames = []
     for k, p in enumerate(map(Path, paths)):
         if p.exists():
@@ -57,6 +60,10 @@ def finished_landings(name: str, cfg: Mapping, sources: Mapping, results: str | 
             state["solved_not_certified"].append(k)
         else:
             state["missing"].append(k)
+            cp = Path(results) / src["solves"] / "shards" / f"shard_{k}.partial"
+            n_cp = len(list(cp.glob("landing_*.h5"))) if cp.is_dir() else 0
+            if n_cp:  # a shard job under way (or interrupted): its landings stored so far
+                state["checkpointed_landings"][k] = n_cp
     return (pd.concat(frames, ignore_index=True) if frames else None), state
 
 
@@ -127,6 +134,7 @@ def progress_lines(p: Mapping) -> list[str]:
     for name, v in p["variants"].items():
         s = v["summary"]
         extra = "".join(f", {k.replace('_', ' ')} {v[k]}" for k in ("stale", "solved_not_certified") if v[k])
+        extra += "".join(f", shard {k} under way ({_landings(c)} stored)" for k, c in v.get("checkpointed_landings", {}).items())
         if s is None:
             lines.append(f"{name}: 0 of {v['n_shards']} shards finished{extra}")
             continue
