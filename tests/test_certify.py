@@ -324,3 +324,50 @@ def test_config_refuses_a_band_without_the_threshold(tmp_path):
         load_study_config(None, overrides={"study": {"certify": {"band": [1.1, 2.0]}}})
     with pytest.raises(ConfigError, match=r"study\.certify\.starts"):
         load_study_config(None, overrides={"study": {"certify": {"starts": []}}})
+
+
+def test_an_interrupted_certification_resumes_and_equals_one_run_straight_through(fake_solves, tmp_path, monkeypatch):
+    """The certify job killed after its first certified landing (0) and run again certifies only
+    landings 2 and 4, and writes the same landings as a run straight through; the checkpoint's
+    bookkeeping keys are not in the result and the checkpoint is removed. A checkpoint of another
+    certification is not used."""
+    cfg = _cfg()
+    shard = _shard(tmp_path, "shard.h5", 0, 5, cfg)
+    montecarlo.run_certify(shard, tmp_path / "straight.h5", fake_solves, "p.csv", cfg, CERT, log=lambda m: None)
+    straight = [i for i, _ in _Auditor.calls]
+
+    class Killed(_Auditor):
+        def solve_results(self, eps, index=-1, starts=None):
+            if index == 2:
+                raise KeyboardInterrupt("the session ended")
+            return super().solve_results(eps, index, starts)
+
+    cp = tmp_path / "cert.h5.checkpoint.h5"
+    monkeypatch.setattr(montecarlo, "Auditor", Killed)
+    _Auditor.calls = []
+    with pytest.raises(KeyboardInterrupt):
+        montecarlo.run_certify(shard, tmp_path / "cert.h5", fake_solves, "p.csv", cfg, CERT, checkpoint=cp,
+                               log=lambda m: None)
+    assert cp.exists() and not (tmp_path / "cert.h5").exists() and [i for i, _ in _Auditor.calls] == [0]
+    monkeypatch.setattr(montecarlo, "Auditor", _Auditor)
+    _Auditor.calls, lines = [], []
+    choices = montecarlo.run_certify(shard, tmp_path / "cert.h5", fake_solves, "p.csv", cfg, CERT, checkpoint=cp,
+                                     log=lines.append)
+    assert [i for i, _ in _Auditor.calls] == [2, 4] and straight == [0, 2, 4]
+    assert sorted(choices) == [0, 2, 4] and choices[0].chosen == "reference"
+    assert any("resumed from the checkpoint" in m for m in lines) and not cp.exists()
+    assert content_hash(tmp_path / "cert.h5") == content_hash(tmp_path / "straight.h5")
+    a, b = read_provenance(tmp_path / "cert.h5"), read_provenance(tmp_path / "straight.h5")
+    assert not any(k.startswith("certify_checkpoint") for k in a)
+    assert a["certify_config_hash"] == b["certify_config_hash"] and a["certify_indices"] == b["certify_indices"]
+    # a checkpoint of another certification (another band) is not used: everything is certified again
+    monkeypatch.setattr(montecarlo, "Auditor", Killed)
+    with pytest.raises(KeyboardInterrupt):
+        montecarlo.run_certify(shard, tmp_path / "c2.h5", fake_solves, "p.csv", cfg, CERT, checkpoint=cp,
+                               log=lambda m: None)
+    monkeypatch.setattr(montecarlo, "Auditor", _Auditor)
+    _Auditor.calls, lines = [], []
+    other = {**CERT, "band": [0.2, 1.25]}
+    montecarlo.run_certify(shard, tmp_path / "c2.h5", fake_solves, "p.csv", cfg, other, checkpoint=cp, log=lines.append)
+    assert [i for i, _ in _Auditor.calls] == [0, 1, 2, 4]
+    assert any("made from another shard or certification" in m for m in lines)

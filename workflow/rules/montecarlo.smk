@@ -63,6 +63,8 @@ rule certify:
     params:
         cfg=shard_params,
         certify=certify_params,
+        # the shard with the landings certified so far; a rerun after a crash certifies only the rest
+        checkpoint=lambda w: f"results/{w.variant}/certified/shard_{w.k}.checkpoint.h5",
     threads: 1
     priority: 10
     resources:

@@ -12,4 +12,4 @@ with job_environment(snakemake.log[0], snakemake.threads) as log:
                 snakemake.input.perturbations, snakemake.params.cfg, snakemake.params.certify["certify"],
                 extra_provenance={"variant": snakemake.wildcards.variant, "shard": int(snakemake.wildcards.k),
                                   "rule": snakemake.rule},
-                log=log)
+                checkpoint=snakemake.params.checkpoint, log=log)

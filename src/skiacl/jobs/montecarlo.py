@@ -191,7 +191,8 @@ def _audit_plan(cfg: Mapping, problem, start: int, stop: int, log: Log) -> tuple
 
 def run_certify(shard_h5: str | os.PathLike, out_h5: str | os.PathLike, reference_h5: str | os.PathLike,
                 perturbations_csv: str | os.PathLike, cfg: Mapping, certify: Mapping, *,
-                extra_provenance: Mapping | None = None, log: Log = stamp) -> dict:
+                extra_provenance: Mapping | None = None, checkpoint: str | os.PathLike | None = None,
+                log: Log = stamp) -> dict:
     """Certify the landings of one shard (:mod:`skiacl.ocp.certify`): those whose deciding peak
     is in ``certify['band']`` x ``certify['threshold']`` (or, with ``uncertain``, whose class could
     flip within their mesh error) are solved again from ``certify['starts']`` and the lowest-J2
@@ -200,6 +201,14 @@ def run_certify(shard_h5: str | os.PathLike, out_h5: str | os.PathLike, referenc
     ``certify`` :func:`skiacl.variants.certify_config`'s ``certify``. Writes ``out_h5`` (atomic,
     the shard's layout and provenance plus ``certify_*`` keys: the certification's config, hash,
     versions and commit, the certified indices, its wall seconds and ``extra_provenance``).
+
+    With ``checkpoint`` (a file path) the shard with the landings certified so far is kept there
+    (atomic, rewritten after each certified landing), so that a job that was interrupted and is
+    run again certifies only the landings it had not finished; the file is removed at the end. A
+    checkpoint is used only if its checksum holds and it was made from this shard (its content
+    checksum) by this certification (its ``certify_config_hash``). Each landing's certification
+    depends only on its own stored solution and perturbation, so a resumed job writes the same
+    landings as one run straight through (tested).
     Returns {index: Choice} of the certified landings."""
     thr, band, unc = float(certify["threshold"]), list(certify["band"]), bool(certify["uncertain"])
     prov_in = read_provenance(shard_h5)
@@ -215,34 +224,85 @@ def run_certify(shard_h5: str | os.PathLike, out_h5: str | os.PathLike, referenc
     todo = [b for b in branches if needs_certification(b, thr, band, unc)]
     log(f"certification of {shard_h5}: {len(todo)} of {len(branches)} landings have their deciding peak in "
         f"{band} x {thr:g} N{' or are numerically uncertain' if unc else ''}; starts {list(certify['starts'])}")
-    choices, replace, update = {}, [], {}
+    extra = certify_provenance(certify)
+    source = content_hash(shard_h5)
+    cp = Path(checkpoint) if checkpoint is not None else None
+    choices = _certify_checkpoint(cp, extra["certify_config_hash"], source, log) if cp is not None else {}
+    current = cp if choices else Path(shard_h5)  # the shard with the landings certified so far
+    replace, update = [], {}
     t_all = time.perf_counter()
-    if todo:
+    rest = [b for b in todo if b.index not in choices]
+    if rest:
         study = cfg["study"]
         lo, hi = int(df["index"].min()), int(df["index"].max()) + 1
         eps = perturbations_for(perturbations_csv, lo, hi, study["seed"], study["sd_deg"])
         problem = perturbed_problem(cfg, reference_h5, log=log)
         auditor = Auditor(problem.model, problem.ref, problem.s, list(certify["starts"]), base=problem.base, log=log)
-        for k, b in enumerate(todo):
-            t0 = time.perf_counter()
-            solved = auditor.solve_results(eps[b.index - lo], index=b.index)
-            c = certify_one(b, solved, thr)
-            choices[b.index] = c.choice
-            if c.winner is None:
-                update[b.index] = {"attempts": c.attempts, "iterations": c.iterations, "wall_seconds": c.wall_seconds,
-                                   "certified": 1, "certify_tie": int(bool(c.choice.tie))}
-            else:
-                replace.append(certified_landing(c, b, eps[b.index - lo]))
-            sols = "; ".join(e for e in c.attempts if e.startswith("certify_"))
-            log(f"landing {k + 1} of {len(todo)} certified (global index {b.index}): {c.choice.chosen} reported"
-                f"{f', tie {c.choice.tie}' if c.choice.tie else ''}; {time.perf_counter() - t0:.1f} s; {sols}")
-    extra = certify_provenance(certify)
+    for k, b in enumerate(todo):
+        if b.index in choices:
+            log(f"landing {k + 1} of {len(todo)} certified (global index {b.index}): resumed from the checkpoint "
+                f"{cp} ({choices[b.index].chosen} reported)")
+            continue
+        t0 = time.perf_counter()
+        solved = auditor.solve_results(eps[b.index - lo], index=b.index)
+        c = certify_one(b, solved, thr)
+        choices[b.index] = c.choice
+        rep, upd = [], {}
+        if c.winner is None:
+            upd[b.index] = {"attempts": c.attempts, "iterations": c.iterations, "wall_seconds": c.wall_seconds,
+                            "certified": 1, "certify_tie": int(bool(c.choice.tie))}
+        else:
+            rep.append(certified_landing(c, b, eps[b.index - lo]))
+        if cp is not None:
+            rewrite_shard(current, cp, replace=rep, update=upd,
+                          provenance={"certify_checkpoint_source": source,
+                                      "certify_checkpoint_config_hash": extra["certify_config_hash"],
+                                      "certify_checkpoint_choices": _choices_json(choices)})
+            current = cp
+        else:
+            replace += rep
+            update.update(upd)
+        sols = "; ".join(e for e in c.attempts if e.startswith("certify_"))
+        log(f"landing {k + 1} of {len(todo)} certified (global index {b.index}): {c.choice.chosen} reported"
+            f"{f', tie {c.choice.tie}' if c.choice.tie else ''}; {time.perf_counter() - t0:.1f} s; {sols}")
     extra.update({"certify_n": len(todo), "certify_indices": [b.index for b in todo],
                   "certify_wall_seconds": round(time.perf_counter() - t_all, 3)})
     extra.update({(k if k.startswith("certify_") else f"certify_{k}"): v for k, v in (extra_provenance or {}).items()})
-    rewrite_shard(shard_h5, out_h5, replace=replace, update=update, provenance=extra)
-    log(f"wrote {out_h5}: {len(todo)} certified, {len(replace)} by another start's solution")
+    rewrite_shard(current, out_h5, replace=replace, update=update, provenance=extra, drop_provenance=_CHECKPOINT_KEYS)
+    if cp is not None and cp.exists():
+        cp.unlink()
+    n_rep = sum(1 for c in choices.values() if c.chosen != "branch")
+    log(f"wrote {out_h5}: {len(todo)} certified, {n_rep} by another start's solution")
     return choices
+
+
+_CHECKPOINT_KEYS = ("certify_checkpoint_source", "certify_checkpoint_config_hash", "certify_checkpoint_choices")
+
+
+def _choices_json(choices: Mapping) -> str:
+    """The certification choices so far as JSON ({index: [chosen, tie]}), kept in a checkpoint."""
+    import json
+    return json.dumps({str(i): [c.chosen, list(c.tie)] for i, c in sorted(choices.items())})
+
+
+def _certify_checkpoint(cp: Path, certify_hash: str, source: str, log: Log) -> dict:
+    """{index: Choice} of the landings certified in the checkpoint ``cp`` when it can be reused
+    (its checksum holds, it was made from the shard of content checksum ``source`` by the
+    certification of hash ``certify_hash``); {} when there is none or it cannot be used (logged)."""
+    import json
+    from ..ocp.certify import Choice
+    if not cp.exists():
+        return {}
+    try:
+        verify_content(cp)
+        p = read_provenance(cp)
+        if p.get("certify_checkpoint_source") != source or p.get("certify_checkpoint_config_hash") != certify_hash:
+            log(f"checkpoint {cp} was made from another shard or certification: certifying from the start")
+            return {}
+        return {int(i): Choice(c, list(t)) for i, (c, t) in json.loads(p["certify_checkpoint_choices"]).items()}
+    except Exception as exc:  # unreadable: never trusted
+        log(f"checkpoint {cp} is not usable ({type(exc).__name__}: {exc}): certifying from the start")
+        return {}
 
 
 def certify_provenance(certify: Mapping) -> dict:

@@ -197,12 +197,13 @@ _REFINED_KEYS = ("nodes", "t", "X", "U", "acl", "binding_force")
 
 def rewrite_shard(src: str | os.PathLike, out: str | os.PathLike, *, replace: Iterable = (),
                   update: Mapping[int, Mapping[str, Any]] | None = None, provenance: Mapping[str, Any] | None = None,
-                  deterministic: bool = False) -> Path:
+                  drop_provenance: Iterable[str] = (), deterministic: bool = False) -> Path:
     """Write a copy of shard ``src`` to ``out`` (atomic) with some landings changed: each
     LandingResult of ``replace`` takes the place of the stored landing of its index (every
     dataset of it); ``update`` maps an index to new values of its scalar datasets (``attempts``,
     ``iterations``, ``wall_seconds``, ``certified``, ``certify_tie``). ``provenance`` entries are
-    added to (or replace) the root attributes. Every other landing is copied unchanged, so an
+    added to (or replace) the root attributes, and the keys ``drop_provenance`` removed (a
+    checkpoint's bookkeeping). Every other landing is copied unchanged, so an
     empty change writes the same content (:func:`content_hash`). Raises ``ValueError`` for an
     index the shard does not hold or a replacement on another mesh."""
     verify_content(src)
@@ -245,7 +246,8 @@ def rewrite_shard(src: str | os.PathLike, out: str | os.PathLike, *, replace: It
                 raise ValueError(f"rewrite_shard: cannot update {k!r} (only attempts, iterations, wall_seconds, "
                                  "certified, certify_tie)")
             b[k][j] = ";".join(map(str, v)) if k == "attempts" and not isinstance(v, str) else v
-    prov = {k: v for k, v in attrs.items() if k not in RESERVED}
+    drop = set(drop_provenance)
+    prov = {k: v for k, v in attrs.items() if k not in RESERVED and k not in drop}
     prov.update(provenance or {})
     start, stop = int(attrs["index_start"]), int(attrs["index_stop"])
     shapes = {k: b[k].shape[1:] for k in TRAJ}
