@@ -3,6 +3,7 @@ OP_per solves (``shard``), their certification (``certify``) and the merge (``me
 the study; plus :func:`solve_landing`, one landing solved again as its shard job solved it."""
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import sys
@@ -20,7 +21,7 @@ from ..config.provenance import provenance
 from ..fileio import sha256_file
 from ..model import SkierModel
 from ..ocp import OcpSettings, PerturbedProblem
-from ..ocp.certify import Branch, certified_landing, certify as certify_one, needs_certification
+from ..ocp.certify import Branch, Choice, certified_landing, certify as certify_one, needs_certification
 from ..ocp.io import load_reference
 from ..ocp.multistart import Auditor
 from ..ocp.settings import POSTURE
@@ -281,7 +282,6 @@ _CHECKPOINT_KEYS = ("certify_checkpoint_source", "certify_checkpoint_config_hash
 
 def _choices_json(choices: Mapping) -> str:
     """The certification choices so far as JSON ({index: [chosen, tie]}), kept in a checkpoint."""
-    import json
     return json.dumps({str(i): [c.chosen, list(c.tie)] for i, c in sorted(choices.items())})
 
 
@@ -289,8 +289,6 @@ def _certify_checkpoint(cp: Path, certify_hash: str, source: str, log: Log) -> d
     """{index: Choice} of the landings certified in the checkpoint ``cp`` when it can be reused
     (its checksum holds, it was made from the shard of content checksum ``source`` by the
     certification of hash ``certify_hash``); {} when there is none or it cannot be used (logged)."""
-    import json
-    from ..ocp.certify import Choice
     if not cp.exists():
         return {}
     try:
