@@ -138,8 +138,9 @@ def test_a_separated_sample_is_detected_and_fitted_by_firth():
 def test_firth_on_a_two_by_two_table_is_the_haldane_corrected_odds_ratio():
     """Firth's estimate for one binary covariate with an intercept (a saturated model) is the log
     odds ratio of the table with 0.5 added to every cell (Firth 1993), also where a cell is 0 and
-    the maximum-likelihood estimate is infinite. Newton's method stops at gradient 1e-8, so the
-    estimate agrees to ~1e-8 on every CPU."""
+    the maximum-likelihood estimate is infinite. Newton's method stops at step 1e-6 and converges
+    quadratically: here the estimates are within 1.1e-8 of the formula (the zero cell the
+    farthest), inside 1e-7 on every CPU, whose rounding moves them by ~1e-15."""
     from skiacl.study.risk import fit_firth
     for a, b, c, d in ((4, 1, 1, 5), (6, 0, 2, 7), (12, 30, 9, 41)):  # x = 1: a events, b not; x = 0: c, d
         x = np.r_[np.ones(a + b), np.zeros(c + d)][:, None]
@@ -155,7 +156,7 @@ def test_firth_and_maximum_likelihood_agree_on_a_large_sample():
     """Firth's bias correction is O(1/n): on 3000 landings from a known model the two estimates
     differ by less than a tenth of the standard error in every coefficient (here at most 0.07
     SE), the Firth intervals also cover the true coefficients (the nearest lies 0.006 inside, in
-    the coefficient, against fits converged to 1e-8), and the maximum-likelihood fit is the one
+    the coefficient, against fits converged to ~1e-8), and the maximum-likelihood fit is the one
     reported."""
     from skiacl.study.risk import fit_firth
     z, y = simulate(3000, 1)

@@ -46,6 +46,12 @@ __all__ = ["COMPONENTS", "LogisticFit", "standardise", "fit_logistic", "fit_firt
 COMPONENTS = tuple(f"eps_{p}" for p in POSTURE)
 #: ``study.risk`` as config/schema/config.schema.yaml fills it in (folds, Newton iterations, trees).
 RISK_DEFAULTS = section_defaults(STUDY_SCHEMA_FILE, "study", "risk")
+#: Gradient and step tolerance of the Firth fits. Newton's method converges quadratically, so the
+#: coefficients are then exact to far below it and the log likelihood to about its square; 1e-8
+#: is too tight on a separated sample, where the penalised likelihood is flat and step halving
+#: stalls at rounding level, leaving likelihood-ratio tests uncomputed (seen on the
+#: demonstration's first 18 landings: 4 of 7 p-values missing at 1e-8, none at 1e-6).
+FIRTH_TOL = 1e-6
 
 
 def standardise(df: pd.DataFrame, columns: Sequence[str] = COMPONENTS) -> tuple[np.ndarray, np.ndarray]:
@@ -119,7 +125,7 @@ def fit_firth(y: np.ndarray, z: np.ndarray, names: Sequence[str], confidence: fl
               maxiter: int = RISK_DEFAULTS["newton_maxiter"]) -> tuple[LogisticFit, list]:
     """Fit logit P(y) = b0 + z b by Firth's penalised likelihood (``firthmodels.adapters.statsmodels.
     FirthLogit``, Newton's method, at most ``maxiter`` iterations, gradient and step tolerance
-    1e-8). Returns the fit (its ``cov`` the inverse penalised Fisher information, its ``llf`` the
+    :data:`FIRTH_TOL`). Returns the fit (its ``cov`` the inverse penalised Fisher information, its ``llf`` the
     penalised log likelihood) and per component the dict of :func:`fit_logistic` with the
     interval from the profile penalised likelihood and the penalised likelihood-ratio test
     (``lr_chi2`` the chi-square, 1 df, of its p-value; both None where the fit without the
@@ -131,8 +137,8 @@ def fit_firth(y: np.ndarray, z: np.ndarray, names: Sequence[str], confidence: fl
     X = sm.add_constant(z, has_constant="add")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # non-convergence is recorded in `converged`
-        res = FirthLogit(y, X).fit(maxiter=maxiter, pl=True, gtol=1e-8, xtol=1e-8)
-        ci = res.conf_int(alpha=1.0 - confidence, method="pl", maxiter=max(100, maxiter), tol=1e-8)
+        res = FirthLogit(y, X).fit(maxiter=maxiter, pl=True, gtol=FIRTH_TOL, xtol=FIRTH_TOL)
+        ci = res.conf_int(alpha=1.0 - confidence, method="pl", maxiter=max(100, maxiter), tol=FIRTH_TOL)
     fit = LogisticFit(names, res.params, res.cov_params(), res.llf, y.size, bool(res.converged))
     rows = []
     for j, name in enumerate(names):
