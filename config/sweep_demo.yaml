@@ -3,9 +3,9 @@
 # comparisons with base are paired landing by landing; rule compare_variants, results/sweep/paired.json).
 # Use:  snakemake --cores 2 --configfile config/sweep_demo.yaml
 # Cost (measured on this project's 2-core machine, 2026-12-18): the two references (base and
-# stiff_boot) 15 min, then 45-62 min of 2 cores per 10 landings of all four variants (each
-# solved, refined and, for 4-7 in 10, certified from the audit's starts; two blocks measured):
-# about 15-21 h in all.
+# stiff_boot) 15 min, then 45-107 min of 2 cores per 10 landings of all four variants (each
+# solved, refined and, for 4-9 in 10, certified from the audit's starts; three blocks measured,
+# the slowest with 8-9 in 10 certified and tests running beside it): about 15-36 h in all.
 # On a cluster (profiles/slurm) the shards of all four run at once. `skiacl progress --config
 # config/sweep_demo.yaml` shows the interim fractions and paired comparisons while it runs.
 study:
