@@ -24,6 +24,7 @@ from ..ocp import OcpSettings, PerturbedProblem
 from ..ocp.certify import Branch, Choice, certified_landing, certify as certify_one, needs_certification
 from ..ocp.io import load_reference
 from ..ocp.multistart import Auditor
+from ..ocp.records import OK_STATUS
 from ..ocp.settings import POSTURE
 from ..study.audit import audit_sample
 from ..study.perturbations import draw_perturbations, perturbation, perturbation_table
@@ -136,12 +137,17 @@ def run_shard(out_h5: str | os.PathLike, reference_h5: str | os.PathLike, pertur
     else:
         merge_shards([_checkpoint_path(cp, i) for i in range(start, stop)], out_h5,
                      expected_config_hash=prov["config_hash"], expected_range=(start, stop),
-                     strict_keys=("config_hash", "root_seed", "reference_sha256"))
+                     strict_keys=_CHECKPOINT_MATCH)
         shutil.rmtree(cp)
-    ok = int(read_landings(out_h5)["status"].isin(["converged", "acceptable"]).sum())
+    ok = int(read_landings(out_h5)["status"].isin(OK_STATUS).sum())
     log(f"wrote {out_h5}: {ok} of {n} landings converged or acceptable"
         + (f" ({len(done)} resumed from checkpoints)" if done else ""))
     return len(todo)
+
+
+#: provenance keys a landing checkpoint must share with its shard job to be reused (and that the
+#: merge of the checkpoints into the shard requires to agree)
+_CHECKPOINT_MATCH = ("config_hash", "reference_sha256", "root_seed")
 
 
 def _checkpoint_path(cp: Path, i: int) -> Path:
@@ -156,7 +162,6 @@ def _checkpointed(cp: Path, prov: Mapping, start: int, stop: int, log: Log) -> d
     out: dict = {}
     if not cp.is_dir():
         return out
-    keys = ("config_hash", "reference_sha256", "root_seed")
     for i in range(start, stop):
         p = _checkpoint_path(cp, i)
         if not p.exists():
@@ -164,7 +169,7 @@ def _checkpointed(cp: Path, prov: Mapping, start: int, stop: int, log: Log) -> d
         try:
             verify_content(p)
             got = read_provenance(p)
-            same = all(got.get(k) == prov[k] for k in keys) and \
+            same = all(got.get(k) == prov[k] for k in _CHECKPOINT_MATCH) and \
                 (int(got["index_start"]), int(got["index_stop"])) == (i, i + 1)
         except Exception as exc:  # unreadable: solved again, never trusted
             log(f"checkpoint {p} is not usable ({type(exc).__name__}: {exc}); landing {i} is solved again")
