@@ -36,7 +36,8 @@ def test_the_job_writes_the_noise_floor_and_whether_the_runs_share_an_optimum(tm
     out = tmp_path / "paired.json"
     run_compare_variants(paths, ["base", "noise", "stiff"], {"base": 2000.0, "noise": 2000.0, "stiff": 2000.0}, rec,
                          out, tmp_path / "fig_paired.pdf", tmp_path / "fig_paired.caption.txt", noise_floor="noise",
-                         confidence=0.95, dpi=50, log=lines.append)
+                         confidence=0.95, dpi=50, log=lines.append, out_csv=tmp_path / "paired.csv",
+                         out_md=tmp_path / "paired.md")
     p = json.loads(out.read_text())
     so = p["variants"]["noise"]["same_optimum"]
     assert (so["n"], so["n_same_optimum"], so["n_variant_lower_j2"], so["n_base_lower_j2"]) == (4, 2, 1, 1)
@@ -49,3 +50,8 @@ def test_the_job_writes_the_noise_floor_and_whether_the_runs_share_an_optimum(tm
     cap = (tmp_path / "fig_paired.caption.txt").read_text()
     assert "same optimum" in cap and "on 2 of 4 landings" in cap and "SYNTHETIC" in cap
     assert (tmp_path / "fig_paired.png").stat().st_size > 0
+    tab = pd.read_csv(tmp_path / "paired.csv").set_index("variant")  # the table round-trips paired.json
+    assert tab.loc["stiff", "ceased"] == 1 and tab.loc["noise", "same_optimum"] == "2 of 4"
+    assert tab.loc["stiff", "hl_shift_n"] == st["peak_difference"]["hl_shift"]
+    md = (tmp_path / "paired.md").read_text()
+    assert md.startswith("**SYNTHETIC") and "| stiff |" in md

@@ -74,3 +74,33 @@ def test_sweep_table():
     t = sweep_table({"baseline": summary(small()), "threshold 1990 N": summary(small(), 1990.0)})
     assert t["variant"].tolist() == ["baseline", "threshold 1990 N"]
     assert t["n_injury_prone"].tolist() == [3, 5]
+
+
+def test_classification_table_round_trips_and_bad_tables_name_file_column_and_row(tmp_path):
+    """read_classification gives back the flags as booleans and the numbers exactly; a table missing
+    a column, or with a flag that is not True/False, is refused naming the file, the column and the
+    row (before, a missing column was a bare KeyError and a flag 'yes' or an empty cell read as True)."""
+    from skiacl.jobs.analysis import read_classification
+    df = pd.DataFrame({"index": [0, 1, 2], "status": ["converged", "failed", "converged"],
+                       "return_status": ["Solve_Succeeded", "Maximum_Iterations_Exceeded", "Solve_Succeeded"],
+                       "attempts": ["warm_start:Solve_Succeeded", "", "warm_start:Solve_Succeeded"],
+                       "included": [True, False, True], "injury_prone": [True, False, False],
+                       "numerically_uncertain": [False, False, True],
+                       "peak_acl_max": [2345.678901234567, np.nan, 1000.1], "peak_leg": ["r", None, "l"]})
+    p = tmp_path / "classification.csv"
+    df.to_csv(p, index=False)
+    back = read_classification(p)
+    assert back["included"].dtype == bool and back["numerically_uncertain"].tolist() == [False, False, True]
+    assert back.loc[0, "peak_acl_max"] == 2345.678901234567 and back["peak_leg"].tolist() == ["r", None, "l"]
+    df.drop(columns="peak_leg").to_csv(p, index=False)
+    with pytest.raises(ValueError, match=r"classification.csv: not a classification table: missing column\(s\) peak_leg"):
+        read_classification(p)
+    bad = df.astype({"numerically_uncertain": object})
+    bad.loc[2, "numerically_uncertain"] = "yes"
+    bad.to_csv(p, index=False)
+    with pytest.raises(ValueError, match=r"classification.csv: column numerically_uncertain, row 3: 'yes' is not True or False"):
+        read_classification(p)
+    bad.loc[2, "numerically_uncertain"] = None
+    bad.to_csv(p, index=False)
+    with pytest.raises(ValueError, match=r"column numerically_uncertain, row 3: nan is not True or False"):
+        read_classification(p)

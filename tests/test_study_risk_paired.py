@@ -278,3 +278,61 @@ def test_same_optimum_tells_one_optimum_from_another_by_j2():
     other = base.assign(objective=base["objective"] * 2)  # another problem: its J2 are not compared
     out = compare_variants({"base": base, "noise": noise, "other": other}, noise_floor="noise")
     assert out["variants"]["noise"]["same_optimum"] == o and "same_optimum" not in out["variants"]["other"]
+
+
+# ----------------------------------------------------------------------------- the tables
+def test_risk_tables_carry_risk_json_numbers_and_the_per_degree_odds_ratio():
+    """The tables written beside risk.json hold its numbers unchanged: both fits per component, the
+    per-degree odds ratio is OR^(1/SD) (a 1-deg change: exp(coef / SD)), and a separated sample
+    (no maximum-likelihood estimate) leaves the ml columns empty (NaN), not zero."""
+    from skiacl.study.risk import risk_tables
+    z, y = simulate(400, 6)
+    sd = np.array([9.2, 9.4, 8.7, 5.2, 9.4, 8.7, 5.2])
+    df = pd.DataFrame(z * sd, columns=list(COMPONENTS))
+    df["index"], df["included"], df["injury_prone"] = np.arange(400), True, y
+    df["numerically_uncertain"] = np.arange(400) % 10 == 0
+    risk = risk_analysis(df, seed=2)
+    fits, ors = risk_tables(risk)
+    assert fits["landings"].tolist() == ["all", "without_uncertain"] and fits["n"].tolist() == [400, 360]
+    assert fits.loc[0, "auc_logistic"] == risk["all"]["cv"]["logistic_auc"]
+    assert len(ors) == 14
+    for sub in ("all", "without_uncertain"):
+        t = ors[ors["landings"] == sub].reset_index(drop=True)
+        for j, (ml, fi) in enumerate(zip(risk[sub]["maximum_likelihood"]["components"],
+                                         risk[sub]["firth"]["components"])):
+            assert t.loc[j, "component"] == ml["name"] == fi["name"]
+            assert (t.loc[j, "or_ml"], t.loc[j, "or_ml_ci_low"], t.loc[j, "p_ml"]) == \
+                (ml["odds_ratio"], ml["or_ci_low"], ml["lr_pvalue"])
+            assert (t.loc[j, "or_firth"], t.loc[j, "or_firth_ci_high"]) == (fi["odds_ratio"], fi["or_ci_high"])
+            assert t.loc[j, "or_per_deg_reported"] == pytest.approx(np.exp(ml["coef"] / ml["sd_deg"]), rel=1e-12)
+    rng = np.random.default_rng(9)
+    zs = rng.standard_normal((20, 7))
+    sep = pd.DataFrame(zs * 9.0, columns=list(COMPONENTS))
+    sep["index"], sep["included"], sep["injury_prone"] = np.arange(20), True, zs[:, 0] > 0.3
+    fits, ors = risk_tables(risk_analysis(sep, seed=1))
+    assert bool(fits.loc[0, "separated"])
+    assert ors["or_ml"].isna().all() and ors["or_firth"].notna().all()
+
+
+def test_paired_summary_counts_as_paired_json_does():
+    """One row per variant with paired.json's counts and intervals; the noise-floor variant's row
+    gives its same-optimum count, the others whether they are above it."""
+    from skiacl.study.paired import compare_variants, paired_summary
+    base = pd.DataFrame({"index": range(6), "included": [True] * 5 + [False],
+                         "injury_prone": [True, True, False, False, False, False],
+                         "objective": [0.04, 0.03, 0.05, 0.02, 0.01, np.nan],
+                         "peak_acl_max": [2500.0, 2100.0, 1900.0, 500.0, 100.0, np.nan]})
+    noise = base.assign(peak_acl_max=[2510.0, 2050.0, 1950.0, 500.0, 110.0, np.nan])
+    var = base.assign(injury_prone=[True, False, True, False, False, False],
+                      peak_acl_max=[2600.0, 1800.0, 2300.0, 600.0, 100.0, np.nan])
+    out = compare_variants({"base": base, "noise": noise, "var": var}, noise_floor="noise")
+    tab = paired_summary(out).set_index("variant")
+    assert list(tab.index) == ["noise", "var"]
+    v = out["variants"]["var"]
+    assert (tab.loc["var", "n_paired"], tab.loc["var", "became_injury_prone"], tab.loc["var", "ceased"]) == (5, 1, 1)
+    assert tab.loc["var", "hl_shift_n"] == v["peak_difference"]["hl_shift"]
+    assert tab.loc["var", "fraction_difference_ci_low"] == v["fraction_difference_ci_low"]
+    assert tab.loc["var", "above_noise_floor"] == str(v["above_noise_floor"]).lower()
+    assert tab.loc["noise", "above_noise_floor"] == "(the noise floor)"
+    assert tab.loc["noise", "same_optimum"] == "5 of 5" and tab.loc["var", "same_optimum"] == ""
+    assert tab.loc["noise", "median_abs_peak_difference_same_optimum_n"] == pytest.approx(10.0)

@@ -111,12 +111,14 @@ def test_every_output_exists(study):
         risk = json.loads((r / "risk.json").read_text())  # the tiny study: too few landings to fit
         assert risk["components"][0] == "eps_trunk" and risk["all"]["n"] >= 0 and risk["synthetic_recording"]
         assert "SYNTHETIC" in (r / "figures" / "fig_risk.caption.txt").read_text()
+        assert (r / "tables" / "risk.md").read_text().startswith("**SYNTHETIC") and (r / "tables" / "risk.csv").is_file()
     base = study / "results" / "base"
     for name in ("reference.h5", "reference.json", "perturbations.csv", "landings.h5", "shards/shard_0.h5",
                  "shards/shard_1.h5", "benchmarks/reference.tsv", "benchmarks/shard_0.tsv"):
         assert (base / name).is_file(), name
     assert not (study / "results" / "low_threshold" / "landings.h5").exists()  # reused, not re-solved
-    for name in ("sweep.csv", "sweep.md", "fig_sweep.pdf", "fig_sweep.png", "paired.json", "fig_paired.png"):
+    for name in ("sweep.csv", "sweep.md", "fig_sweep.pdf", "fig_sweep.png", "paired.json", "fig_paired.png",
+                 "paired.csv", "paired.md"):
         assert (study / "results" / "sweep" / name).stat().st_size > 0
     paired = json.loads((study / "results/sweep/paired.json").read_text())
     low = paired["variants"]["low_threshold"]  # the same landings at 1000 N: nothing ceases to be injury prone

@@ -51,3 +51,25 @@ def test_bad_model_parameter_stops_the_workflow(tree):
     out = r.stdout + r.stderr
     assert r.returncode != 0
     assert "config/model.yaml: body.mass.value = -3: expected a number > 0" in out
+
+
+def test_every_report_caption_says_synthetic_while_the_recording_is():
+    """House rule: every caption says SYNTHETIC while the recording is synthetic. Each report item's
+    caption (workflow/report/*.rst, named by a rule's ``report(..., caption=...)``) carries the
+    banner under ``snakemake.params.synthetic``, and every rule that names a caption passes that
+    parameter (else the banner's condition is undefined and would silently print nothing)."""
+    import re
+    banner = "{% if snakemake.params.synthetic %}**SYNTHETIC DEMONSTRATION:**"
+    captions_used = set()
+    for smk in sorted((REPO_ROOT / "workflow" / "rules").glob("*.smk")):
+        for rule in re.split(r"\n(?=rule \w+:)", smk.read_text()):
+            names = set(re.findall(r'caption="\.\./report/([\w.]+\.rst)"', rule))
+            if not names:
+                continue
+            captions_used |= names
+            head = rule.split(":", 1)[0]
+            assert re.search(r"^\s+synthetic=", rule, re.M), f"{smk.name}: {head} has a report caption but no params.synthetic"
+    assert len(captions_used) >= 15  # the parser found the report items (18 captions in 0.8.0)
+    for name in sorted(captions_used):
+        text = (REPO_ROOT / "workflow" / "report" / name).read_text()
+        assert text.startswith(banner), f"workflow/report/{name} does not open with the SYNTHETIC banner"

@@ -10,6 +10,13 @@ rule risk_model:
         recording="results/{variant}/recording.json",
     output:
         json="results/{variant}/risk.json",
+        table_csv=report(
+            "results/{variant}/tables/risk.csv",
+            caption="../report/risk_table.rst",
+            category="Study {variant}",
+            subcategory="Beyond the paper",
+        ),
+        table_md="results/{variant}/tables/risk.md",
         pdf="results/{variant}/figures/fig_risk.pdf",
         png=report(
             "results/{variant}/figures/fig_risk.png",
@@ -41,6 +48,8 @@ rule compare_variants:
         recording="results/base/recording.json",
     output:
         json="results/sweep/paired.json",
+        table_csv=report("results/sweep/paired.csv", caption="../report/paired_table.rst", category="Sweep"),
+        table_md="results/sweep/paired.md",
         pdf="results/sweep/fig_paired.pdf",
         png=report("results/sweep/fig_paired.png", caption="../report/fig_paired.rst", category="Sweep"),
         caption="results/sweep/fig_paired.caption.txt",

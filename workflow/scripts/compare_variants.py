@@ -1,4 +1,4 @@
-"""Rule compare_variants: each sweep variant against base, landing by landing; paired.json and its figure.
+"""Rule compare_variants: each sweep variant against base, landing by landing; paired.json, its table and its figure.
 
 Thin: unpacks the snakemake object and calls skiacl.jobs.risk."""
 # ruff: noqa: F821  (snakemake is injected by Snakemake)
@@ -10,4 +10,5 @@ with job_environment(snakemake.log[0], snakemake.threads) as log:
     p = snakemake.params
     run_compare_variants(list(snakemake.input.classifications), p.variants, p.thresholds, snakemake.input.recording,
                          snakemake.output.json, snakemake.output.pdf, snakemake.output.caption,
-                         noise_floor=p.noise_floor, confidence=p.confidence, dpi=p.dpi, log=log)
+                         noise_floor=p.noise_floor, confidence=p.confidence, dpi=p.dpi, log=log,
+                         out_csv=snakemake.output.table_csv, out_md=snakemake.output.table_md)

@@ -1,4 +1,4 @@
-"""Rule risk_model: the risk model over the perturbation of one variant, risk.json and its figure.
+"""Rule risk_model: the risk model over the perturbation of one variant, risk.json, its tables and its figure.
 
 Thin: unpacks the snakemake object and calls skiacl.jobs.risk."""
 # ruff: noqa: F821  (snakemake is injected by Snakemake)
@@ -10,4 +10,5 @@ with job_environment(snakemake.log[0], snakemake.threads) as log:
     run_risk_model(snakemake.input.classification, snakemake.input.recording, snakemake.output.json,
                    snakemake.output.pdf, snakemake.output.caption, confidence=snakemake.params.confidence,
                    seed=snakemake.params.seed, settings=snakemake.params.settings,
-                   dpi=snakemake.params.dpi, log=log)
+                   dpi=snakemake.params.dpi, log=log,
+                   out_csv=snakemake.output.table_csv, out_md=snakemake.output.table_md)

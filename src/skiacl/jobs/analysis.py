@@ -135,12 +135,33 @@ def audit_fields(df, acl_threshold_n: float, confidence: float, log: Log) -> dic
     return a
 
 
+#: Columns every classification table has (the later analyses read them).
+CLASSIFICATION_COLUMNS = ("index", "status", "return_status", "attempts", "included", "injury_prone",
+                          "peak_acl_max", "peak_leg")
+_BOOL_COLUMNS = ("included", "injury_prone", "certified", "certify_tie", "numerically_uncertain", "mesh_converged")
+
+
 def read_classification(path: str | os.PathLike):
-    """The classification table written by :func:`run_classify` as a DataFrame."""
+    """The classification table written by :func:`run_classify` as a DataFrame. A table without
+    one of :data:`CLASSIFICATION_COLUMNS`, or with a flag column holding anything but True/False
+    (an empty cell too: the classify job writes every flag), is refused with the file, the column
+    and the row (the data row's number, 1 = the first below the header)."""
     df = pd.read_csv(path, float_precision="round_trip")
+    missing = [c for c in CLASSIFICATION_COLUMNS if c not in df]
+    if missing:
+        raise ValueError(f"{path}: not a classification table: missing column(s) {', '.join(missing)}")
     df["peak_leg"] = df["peak_leg"].astype(object).where(df["peak_leg"].notna(), None)
-    for col in ("included", "injury_prone", "certified", "certify_tie", "numerically_uncertain", "mesh_converged"):
+    for col in _BOOL_COLUMNS:
         if col not in df:
+            continue
+        if df[col].dtype != bool:
+            vals = df[col].astype(object)
+            ok = vals.isin([True, False, "True", "False"])
+            if not ok.all():
+                row = int(ok.to_numpy().argmin())
+                raise ValueError(f"{path}: column {col}, row {row + 1}: {vals.iloc[row]!r} is not True or False")
+            vals = vals.map({True: True, False: False, "True": True, "False": False})
+            df[col] = vals.astype(bool)
             continue
         df[col] = df[col].astype(bool)
     for col in ("status", "return_status", "attempts"):

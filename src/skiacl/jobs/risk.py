@@ -7,8 +7,10 @@ from typing import Mapping, Sequence
 
 from ..figures.captions import paired_caption, risk_caption
 from ..figures.risk import fig_paired, fig_risk
-from ..study.paired import compare_variants
-from ..study.risk import risk_analysis
+from ..fileio import write_text_atomic
+from ..study.paired import compare_variants, paired_summary
+from ..study.risk import risk_analysis, risk_tables
+from ..study.stats import to_markdown
 from .analysis import read_classification
 from .environment import Log, stamp, write_json
 from .figures import figure_context, save_outputs
@@ -17,15 +19,31 @@ from .progress import same_optimum_line
 __all__ = ["run_risk_model", "run_compare_variants"]
 
 
+def _synthetic_line(synthetic: bool) -> str:
+    return ("**SYNTHETIC recording:** these numbers describe the model on a synthetic landing, not real "
+            "skiers.\n\n" if synthetic else "")
+
+
 def run_risk_model(classification_csv, recording_json, out_json, out_pdf, caption_txt, *, confidence: float,
-                   seed: int, settings: Mapping | None = None, dpi: int = 150, log: Log = stamp) -> dict:
+                   seed: int, settings: Mapping | None = None, dpi: int = 150, log: Log = stamp,
+                   out_csv=None, out_md=None) -> dict:
     """Fit the risk model (:func:`skiacl.study.risk.risk_analysis`, cross-validation folds from
-    ``seed``; ``settings``: the config's ``study.risk``) to one variant's classification; write risk.json and its figure with caption."""
+    ``seed``; ``settings``: the config's ``study.risk``) to one variant's classification; write
+    risk.json, its figure with caption and, when given, the odds-ratio table (``out_csv``) and both
+    tables, fits and odds ratios, as Markdown (``out_md``)."""
     df = read_classification(classification_csv)
     synthetic, note = figure_context(recording_json)
     risk = risk_analysis(df, confidence=float(confidence), seed=int(seed), settings=settings)
     risk["synthetic_recording"] = synthetic
     write_json(out_json, risk)
+    fits, ors = risk_tables(risk)
+    if out_csv is not None:
+        write_text_atomic(out_csv, ors.to_csv(index=False, float_format="%.10g"))
+    if out_md is not None:
+        ci = f"{100 * float(confidence):g} %"
+        write_text_atomic(out_md, _synthetic_line(synthetic) + "## Fits\n\n" + to_markdown(fits, "{:.3g}")
+                          + f"\n## Odds ratio per SD ({ci} intervals; ml: maximum likelihood, Wald; firth: "
+                          "profile penalised likelihood)\n\n" + to_markdown(ors, "{:.3g}"))
     blk = risk["all"]
     if "components" in blk:
         ors = ", ".join(f"{c['name'][4:]} {c['odds_ratio']} ({c['or_ci_low']}-{c['or_ci_high']}, "
@@ -44,9 +62,11 @@ def run_risk_model(classification_csv, recording_json, out_json, out_pdf, captio
 
 def run_compare_variants(classification_csvs: Sequence[str | os.PathLike], variants: Sequence[str],
                          thresholds: Mapping[str, float], recording_json, out_json, out_pdf, caption_txt, *,
-                         noise_floor: str | None, confidence: float, dpi: int = 150, log: Log = stamp) -> dict:
+                         noise_floor: str | None, confidence: float, dpi: int = 150, log: Log = stamp,
+                         out_csv=None, out_md=None) -> dict:
     """Compare every sweep variant with base, landing by landing
-    (:func:`skiacl.study.paired.compare_variants`); write paired.json and its figure."""
+    (:func:`skiacl.study.paired.compare_variants`); write paired.json, its figure and, when given,
+    its summary table (:func:`skiacl.study.paired.paired_summary`) as CSV and Markdown."""
     if list(variants)[:1] != ["base"] or len(variants) != len(classification_csvs):
         raise ValueError("run_compare_variants: one classification per variant, base first")
     tables = {v: read_classification(p) for v, p in zip(variants, classification_csvs)}
@@ -55,6 +75,12 @@ def run_compare_variants(classification_csvs: Sequence[str | os.PathLike], varia
     out.update({"threshold_base": float(thresholds["base"]), "thresholds": {k: float(v) for k, v in thresholds.items()},
                 "synthetic_recording": syn})
     write_json(out_json, out)
+    tab = paired_summary(out)
+    if out_csv is not None:
+        write_text_atomic(out_csv, tab.to_csv(index=False, float_format="%.10g"))
+    if out_md is not None:
+        write_text_atomic(out_md, _synthetic_line(syn) + f"Each variant against base, landing by landing "
+                          f"({100 * float(confidence):g} % intervals; peak shifts in N).\n\n" + to_markdown(tab, "{:.3g}"))
     for v, r in out["variants"].items():
         pd_ = r["peak_difference"]
         log(f"{v} vs base: {r['n_paired']} paired landings; {len(r['became_injury_prone'])} became injury prone, "

@@ -35,7 +35,7 @@ import pandas as pd
 from ..ocp.multistart import SAME_J2
 
 __all__ = ["paired_table", "mcnemar_exact", "newcombe_paired_ci", "signed_rank_cdf", "hodges_lehmann",
-           "wilcoxon_hl", "compare_pair", "against_noise_floor", "same_optimum", "compare_variants"]
+           "wilcoxon_hl", "compare_pair", "against_noise_floor", "same_optimum", "compare_variants", "paired_summary"]
 
 
 def paired_table(base: np.ndarray, variant: np.ndarray) -> tuple[int, int, int, int]:
@@ -215,3 +215,36 @@ def compare_variants(tables: dict, *, noise_floor: str | None = None, confidence
         if "objective" in base and "objective" in tables[noise_floor]:
             out[noise_floor]["same_optimum"] = same_optimum(base, tables[noise_floor])
     return {"variants": out, "noise_floor_variant": noise_floor, "confidence": float(confidence)}
+
+
+def paired_summary(paired: dict) -> pd.DataFrame:
+    """paired.json (:func:`compare_variants`) as a table, one row per variant against base: the
+    landings paired, the class changes each way with McNemar's exact p, both fractions and their
+    difference with Newcombe's interval, the Hodges-Lehmann peak shift (N) with its interval and
+    the Wilcoxon p, and against the noise floor (its one-sided p and the verdict); for the
+    noise-floor variant, on how many landings the two runs reached the same optimum and the median
+    |peak difference| (N) at the same and at another optimum."""
+    nan = float("nan")
+    num = lambda v: nan if v is None else float(v)  # noqa: E731
+    rows = []
+    for name, r in paired["variants"].items():
+        pdiff = r["peak_difference"]
+        row = {"variant": name, "n_paired": r["n_paired"], "became_injury_prone": len(r["became_injury_prone"]),
+               "ceased": len(r["became_non_injury_prone"]), "mcnemar_p": r["mcnemar_exact_pvalue"],
+               "fraction_base": num(r["fraction_base"]), "fraction_variant": num(r["fraction_variant"]),
+               "fraction_difference": num(r["fraction_difference"]),
+               "fraction_difference_ci_low": num(r["fraction_difference_ci_low"]),
+               "fraction_difference_ci_high": num(r["fraction_difference_ci_high"]),
+               "hl_shift_n": num(pdiff.get("hl_shift")), "hl_ci_low_n": num(pdiff.get("hl_ci_low")),
+               "hl_ci_high_n": num(pdiff.get("hl_ci_high")), "wilcoxon_p": num(pdiff.get("pvalue")),
+               "above_noise_floor": ("(the noise floor)" if name == paired.get("noise_floor_variant") else
+                                     str(r["above_noise_floor"]).lower() if "above_noise_floor" in r else ""),
+               "noise_floor_p": num(r.get("noise_abs_change_pvalue")), "same_optimum": "",
+               "median_abs_peak_difference_same_optimum_n": nan, "median_abs_peak_difference_other_optimum_n": nan}
+        if "same_optimum" in r:
+            so = r["same_optimum"]
+            row.update(same_optimum=f"{so['n_same_optimum']} of {so['n']}",
+                       median_abs_peak_difference_same_optimum_n=num(so["median_abs_peak_difference_same_optimum"]),
+                       median_abs_peak_difference_other_optimum_n=num(so["median_abs_peak_difference_other_optimum"]))
+        rows.append(row)
+    return pd.DataFrame(rows)

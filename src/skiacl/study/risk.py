@@ -41,7 +41,7 @@ from ..config.study import STUDY_SCHEMA_FILE
 from ..ocp.settings import POSTURE
 
 __all__ = ["COMPONENTS", "LogisticFit", "standardise", "fit_logistic", "fit_firth", "separation", "cv_auc",
-           "probability_map", "partial_dependence", "risk_analysis"]
+           "probability_map", "partial_dependence", "risk_analysis", "risk_tables"]
 
 COMPONENTS = tuple(f"eps_{p}" for p in POSTURE)
 #: ``study.risk`` as config/schema/config.schema.yaml fills it in (folds, Newton iterations, trees).
@@ -267,3 +267,46 @@ def risk_analysis(classification: pd.DataFrame, *, confidence: float = 0.95, see
     return {"components": list(COMPONENTS), "confidence": float(confidence), "cv_seed": int(seed), "settings": s,
             "n_uncertain": int(unc.sum()), "uncertain_indices": inc.loc[unc, "index"].astype(int).tolist(),
             "all": every, "without_uncertain": without}
+
+
+#: The two subsets of landings risk.json fits, in the order of its tables.
+SUBSETS = ("all", "without_uncertain")
+
+
+def _or_cols(block: dict, name: str, prefix: str) -> dict:
+    """Odds ratio per SD, its interval and the LR p of component ``name`` in one fit block (NaN
+    where the fit does not exist)."""
+    rows = {r["name"]: r for r in block.get("components", [])}
+    r = rows.get(name, {})
+    val = lambda k: float("nan") if r.get(k) is None else float(r[k])  # noqa: E731
+    return {f"or_{prefix}": val("odds_ratio"), f"or_{prefix}_ci_low": val("or_ci_low"),
+            f"or_{prefix}_ci_high": val("or_ci_high"), f"p_{prefix}": val("lr_pvalue")}
+
+
+def risk_tables(risk: dict) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """risk.json (:func:`risk_analysis`) as two tables: the fits (one row per subset of landings:
+    n, injury prone, status, estimator, separated, the cross-validated AUCs) and the odds ratios
+    (one row per subset and component: SD in deg, the odds ratio per SD with its interval and LR p
+    by maximum likelihood and by Firth, and the reported estimate per degree, OR^(1/SD), for
+    comparing variants whose SDs differ)."""
+    fits, ors = [], []
+    for sub in SUBSETS:
+        b = risk[sub]
+        cv = b.get("cv", {})
+        sep = b.get("separation", {})
+        num = lambda v: float("nan") if v is None else float(v)  # noqa: E731
+        fits.append({"landings": sub, "n": b["n"], "n_injury_prone": b["n_injury_prone"], "status": b["status"],
+                     "estimator": b.get("estimator", ""), "separated": sep.get("separated", ""),
+                     "auc_logistic": num(cv.get("logistic_auc")), "auc_boosting": num(cv.get("boosting_auc"))})
+        if "components" not in b:
+            continue
+        ml, fi = b.get("maximum_likelihood", {}), b.get("firth", {})
+        for r in b["components"]:
+            sd = float(r["sd_deg"])
+            row = {"landings": sub, "component": r["name"], "sd_deg": sd, **_or_cols(ml, r["name"], "ml"),
+                   **_or_cols(fi, r["name"], "firth"),
+                   "or_per_deg_reported": float(r["odds_ratio"]) ** (1.0 / sd) if sd > 0 else float("nan")}
+            ors.append(row)
+    cols = ["landings", "component", "sd_deg", "or_ml", "or_ml_ci_low", "or_ml_ci_high", "p_ml", "or_firth",
+            "or_firth_ci_low", "or_firth_ci_high", "p_firth", "or_per_deg_reported"]
+    return pd.DataFrame(fits), pd.DataFrame(ors, columns=cols)
