@@ -162,3 +162,26 @@ def test_interim_fractions_carry_their_numerical_bounds(study, tmp_path):
     assert s["n_injury_prone_numerical_low"] == sum(p and not u for p, u in zip(prone, unc))
     assert s["n_injury_prone_numerical_high"] == sum(p or u for p, u in zip(prone, unc))
     assert s["fraction_numerical_low"] <= s["fraction"] <= s["fraction_numerical_high"]
+
+
+def test_with_risk_each_variant_gets_the_risk_model_of_its_finished_landings(study, tmp_path):
+    """``--risk``: the interim risk model of a variant is risk_analysis of exactly its finished,
+    classified landings with its own settings (the rule's fit), printed one line per variant."""
+    from skiacl.study.risk import risk_analysis
+    path, cfg, sources = study
+    res = tmp_path / "results"
+    shards = [_write(res, "base", k, sources, seed=0) for k in range(3)]
+    p = study_progress(cfg, res, risk=True, log=lambda m: None)
+    st = cfg["study"]
+    df = pd.concat([read_landings(s) for s in shards], ignore_index=True)
+    want = risk_analysis(classify(df, st["threshold"]), confidence=st["confidence"], seed=st["seed"],
+                         settings=st["risk"])
+    assert json.dumps(p["variants"]["base"]["risk"], sort_keys=True, default=str) == \
+        json.dumps(want, sort_keys=True, default=str)
+    assert "risk" not in p["variants"]["noise"]  # nothing finished: nothing fitted
+    lines = progress_lines(p)
+    assert any(line.startswith("  risk model: 6 landings") for line in lines)
+    assert "risk" not in study_progress(cfg, res, log=lambda m: None)["variants"]["base"]
+    run = subprocess.run([sys.executable, "-m", "skiacl", "progress", "--config", str(path), "--results", str(res),
+                          "--risk"], capture_output=True, text=True, check=True)
+    assert "  risk model: 6 landings" in run.stdout

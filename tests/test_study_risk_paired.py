@@ -65,6 +65,27 @@ def test_boosting_sees_an_interaction_the_linear_model_misses():
     assert cv["boosting_auc"] <= cv["logistic_auc"] + 0.02 and cv["logistic_auc"] > 0.7
 
 
+def test_trees_that_cannot_split_give_no_auc_and_the_default_leaf_is_scikit_learns():
+    """On 30 landings in 5 folds each training fold has 24 landings, fewer than two leaves of 20:
+    no tree can split, so the trees' AUC is not computed (before, constant trees gave an AUC near
+    0.5 that looked like a finding); the logistic AUC still is. With a leaf of 5 the trees grow.
+    On 400 landings the default leaf (20) gives exactly scikit-learn's default trees."""
+    z, y = simulate(30, 11)
+    cv = cv_auc(y, z, seed=1)
+    assert cv["boosting_auc"] is None and "24 landings" in cv["boosting_note"] and cv["logistic_auc"] is not None
+    small = cv_auc(y, z, seed=1, boosting={"min_samples_leaf": 5})
+    assert small["boosting_auc"] is not None and "boosting_note" not in small
+    from sklearn.ensemble import HistGradientBoostingClassifier
+    from sklearn.metrics import roc_auc_score
+    from sklearn.model_selection import StratifiedKFold
+    z, y = simulate(400, 12)
+    p = np.empty(y.size)
+    for tr, te in StratifiedKFold(n_splits=5, shuffle=True, random_state=3).split(z, y):
+        gb = HistGradientBoostingClassifier(max_depth=3, learning_rate=0.1, max_iter=200, random_state=3)
+        p[te] = gb.fit(z[tr], y[tr]).predict_proba(z[te])[:, 1]
+    assert cv_auc(y, z, seed=3)["boosting_auc"] == roc_auc_score(y.astype(int), p)
+
+
 def test_risk_settings_reach_the_fit_and_bad_ones_name_the_key():
     """study.risk's folds and trees are the ones the cross-validation uses: a single boosting
     round of depth 1 (a stump, a step in one component) cannot represent the trunk x hip

@@ -535,6 +535,7 @@ properties:
               max_depth: {type: integer, minimum: 1, default: 3, description: "depth of each tree"}
               learning_rate: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.1, description: "shrinkage of each tree (1)"}
               max_iter: {type: integer, minimum: 1, default: 200, description: "boosting rounds"}
+              min_samples_leaf: {type: integer, minimum: 1, default: 20, description: "fewest landings in a leaf (scikit-learn's default); a training fold of fewer than twice this cannot be split, and the trees' AUC is then not computed"}
   tables:
     description: Table 1 and Table 2 (Markdown and LaTeX formatting; the CSV files keep full numbers).
     type: object

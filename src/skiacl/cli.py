@@ -218,7 +218,7 @@ def cmd_progress(args) -> int:
     from .fileio import write_json_atomic
     from .jobs.progress import progress_lines, study_progress
     cfg = load_workflow_config(args.config or (), base=args.base_config)
-    p = study_progress(cfg, args.results, log=lambda m: None)
+    p = study_progress(cfg, args.results, risk=args.risk, log=lambda m: None)
     print("\n".join(progress_lines(p)), flush=True)
     if args.json:
         write_json_atomic(args.json, p, nan_as_null=True)
@@ -308,6 +308,8 @@ def main(argv: list[str] | None = None) -> int:
     g.add_argument("--base-config", default="config/config.yaml", help=argparse.SUPPRESS)
     g.add_argument("--results", default="results", type=Path, help="the workflow's results directory")
     g.add_argument("--json", default=None, type=Path, help="also write the report as JSON to this file")
+    g.add_argument("--risk", action="store_true",
+                   help="also fit each variant's risk model to its finished landings (a few seconds per variant)")
     g.set_defaults(func=cmd_progress)
     n = sub.add_parser("animate", help="animate the reference, OP_per(0) or a landing of a finished study")
     n.add_argument("which", choices=("reference", "op_per_0", "landing", "medoid_injury_prone",

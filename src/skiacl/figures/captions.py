@@ -210,8 +210,9 @@ def risk_caption(risk: Mapping, synthetic: bool) -> str:
                      "intervals and penalised likelihood-ratio tests.")
         cv = blk.get("cv") or {}
         if cv.get("logistic_auc") is not None:
-            text += (f" Cross-validated AUC: logistic {cv['logistic_auc']:.2f}, boosted trees "
-                     f"{cv['boosting_auc']:.2f}.")
+            trees = (f"{cv['boosting_auc']:.2f}" if cv.get("boosting_auc") is not None else
+                     "not computed (too few landings per fold for a tree to split)")
+            text += f" Cross-validated AUC: logistic {cv['logistic_auc']:.2f}, boosted trees {trees}."
         w = risk["without_uncertain"]
         if risk["n_uncertain"] and "most_influential" in w:
             text += (f" Without the {risk['n_uncertain']} numerically uncertain landings the strongest "

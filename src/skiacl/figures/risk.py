@@ -82,7 +82,8 @@ def fig_risk(classification: pd.DataFrame, risk: Mapping, *, caption_note: str, 
         a.set_axis_off()
         if cv.get("logistic_auc") is not None:
             a.text(0.0, 0.6, f"cross-validated AUC ({cv['folds']} folds)\nlogistic {cv['logistic_auc']:.2f}\n"
-                   f"boosted trees {cv['boosting_auc']:.2f}", fontsize=7, va="center")
+                   f"boosted trees {'n/a' if cv.get('boosting_auc') is None else format(cv['boosting_auc'], '.2f')}",
+                   fontsize=7, va="center")
     return finish(fig, caption_note, out)
 
 

@@ -1,6 +1,7 @@
 """An interim look at a study or sweep that is still running (``skiacl progress``): which shards
 are finished, the injury-prone fraction of the landings finished so far, and the paired
-comparison of the variants over the landings finished in all of them.
+comparison of the variants over the landings finished in all of them; with ``--risk`` also each
+variant's risk model (:func:`skiacl.study.risk.risk_analysis`) fitted to its finished landings.
 
 Not a rule of the workflow: it reads the shard files the workflow has written so far and writes
 nothing under ``results/`` unless asked (``--json``). A shard counts as finished when its final
@@ -24,12 +25,13 @@ import pandas as pd
 
 from ..study.classify import classify
 from ..study.paired import compare_variants
+from ..study.risk import risk_analysis
 from ..study.store import read_landings, read_provenance
 from ..variants import all_solve_sources, certified_shard_hash, final_shard_paths, noise_floor_variant, variant_configs
 from .analysis import landing_summary
 from .environment import Log, stamp
 
-__all__ = ["finished_landings", "study_progress", "progress_lines", "same_optimum_line"]
+__all__ = ["finished_landings", "study_progress", "progress_lines", "same_optimum_line", "risk_line"]
 
 
 def finished_landings(name: str, cfg: Mapping, sources: Mapping, results: str | os.PathLike) \
@@ -71,14 +73,17 @@ def _quiet(message: str) -> None:
     """A log that drops the per-landing-set lines of :func:`skiacl.jobs.analysis.landing_summary`."""
 
 
-def study_progress(config: Mapping, results: str | os.PathLike = "results", *, log: Log = stamp) -> dict:
+def study_progress(config: Mapping, results: str | os.PathLike = "results", *, risk: bool = False,
+                   log: Log = stamp) -> dict:
     """The interim state of every variant of the validated workflow ``config`` (module
     docstring): per variant its shards' state and :func:`skiacl.study.classify.summary` of the
     finished landings, with their numerical bounds and the audit's and certification's fields
     (:func:`skiacl.jobs.analysis.landing_summary`, the same numbers the classify job writes to
     ``summary.json``); with two or more variants, :func:`skiacl.study.paired.compare_variants`
     over the landings finished in every variant (``paired``; None before base and one variant
-    share a finished landing)."""
+    share a finished landing). With ``risk``, each variant's entry gets ``risk``: the risk model
+    of its finished landings, as the risk_model rule fits it (the variant's ``study.risk``
+    settings, folds seeded by ``study.seed``)."""
     results = Path(results)
     variants = variant_configs(config)
     sources = all_solve_sources(variants)
@@ -91,6 +96,9 @@ def study_progress(config: Mapping, results: str | os.PathLike = "results", *, l
         if df is not None:
             entry["summary"] = landing_summary(df, st["threshold"], st["confidence"], log=_quiet)
             tables[name] = classify(df, st["threshold"])
+            if risk:
+                entry["risk"] = risk_analysis(tables[name], confidence=float(st["confidence"]), seed=int(st["seed"]),
+                                              settings=st["risk"])
         out["variants"][name] = entry
         log(f"{name}: {len(state['finished'])} of {state['n_shards']} shards finished"
             + (f", {entry['summary']['n_total']} landings" if df is not None else ""))
@@ -127,6 +135,25 @@ def _landings(n: int) -> str:
     return f"{n} landing" + ("" if n == 1 else "s")
 
 
+def risk_line(r: Mapping) -> str:
+    """One line on a risk model (:func:`skiacl.study.risk.risk_analysis`'s ``all`` block): its
+    landings, estimator, separation, the odds ratio per SD (interval, LR p) of each component in
+    the order of their LR p, and the cross-validated AUCs."""
+    head = f"{r['n']} landings, {r['n_injury_prone']} injury prone"
+    if "components" not in r:
+        return f"{head}: {r['status']}"
+    est = "Firth (separated)" if r["separation"]["separated"] else r["estimator"]
+    p = lambda v: "n/a" if v is None else f"{v:.2g}"  # noqa: E731
+    rows = sorted(r["components"], key=lambda c: (c["lr_pvalue"] is None, c["lr_pvalue"] or 0.0))
+    ors = ", ".join(f"{c['name'][4:]} {c['odds_ratio']:.3g} ({c['or_ci_low']:.3g}-{c['or_ci_high']:.3g}, p {p(c['lr_pvalue'])})"
+                    for c in rows)
+    cv = r["cv"]
+    auc = lambda v: "n/a" if v is None else f"{v:.2f}"  # noqa: E731
+    trees = auc(cv["boosting_auc"]) + (" (too few landings per fold for a split)" if cv.get("boosting_note") else "")
+    return (f"{head}; {est}; odds ratio per SD {ors}; cross-validated AUC logistic {auc(cv['logistic_auc'])}, "
+            f"boosted trees {trees}")
+
+
 def progress_lines(p: Mapping) -> list[str]:
     """A short text report of :func:`study_progress`'s result."""
     head = "INTERIM (the study is not finished): " if p["interim"] else "complete: "
@@ -143,6 +170,8 @@ def progress_lines(p: Mapping) -> list[str]:
                      f"prone, {_pct(s['fraction'])} (sampling CI {_pct(s['ci_low'])} to {_pct(s['ci_high'])}; "
                      f"numerical bounds {_pct(s['fraction_numerical_low'])} to {_pct(s['fraction_numerical_high'])}, "
                      f"{_landings(len(s['numerically_uncertain_indices']))} whose class could flip)")
+        if v.get("risk"):
+            lines.append(f"  risk model: {risk_line(v['risk']['all'])}")
     if p["paired"]:
         lines.append(f"paired over the {len(p['paired']['indices'])} landings finished in every variant:")
         for name, r in p["paired"]["variants"].items():

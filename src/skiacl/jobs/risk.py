@@ -49,7 +49,8 @@ def run_risk_model(classification_csv, recording_json, out_json, out_pdf, captio
         ors = ", ".join(f"{c['name'][4:]} {c['odds_ratio']} ({c['or_ci_low']}-{c['or_ci_high']}, "
                         f"p {c['lr_pvalue']})" for c in blk["components"])
         log(f"risk model ({blk['status']}, {blk['estimator']}) on {blk['n']} landings ({blk['n_injury_prone']} injury prone): odds ratio per SD {ors}; "
-            f"cross-validated AUC logistic {blk['cv']['logistic_auc']}, boosted trees {blk['cv']['boosting_auc']}")
+            f"cross-validated AUC logistic {blk['cv']['logistic_auc']}, boosted trees {blk['cv']['boosting_auc']}"
+            + (f" ({blk['cv']['boosting_note']})" if blk["cv"].get("boosting_note") else ""))
         if blk["separation"]["separated"]:
             log("separation: " + ", ".join(f"{k[4:]} {v}" for k, v in blk["separation"]["directions"].items()
                                            if v != "finite"))

@@ -167,8 +167,12 @@ def cv_auc(y: np.ndarray, z: np.ndarray, *, folds: int = RISK_DEFAULTS["folds"],
            boosting: Mapping | None = None) -> dict:
     """Out-of-fold AUC of the logistic model and of gradient-boosted trees on the same stratified
     folds (scikit-learn; ``seed`` fixes the folds and the trees; ``boosting``: max_depth,
-    learning_rate, max_iter of the trees, default ``study.risk.boosting``). Fewer folds when a
-    class has fewer landings than ``folds``; None when a class has fewer than 2."""
+    learning_rate, max_iter and min_samples_leaf of the trees, default ``study.risk.boosting``).
+    Fewer folds when a class has fewer landings than ``folds``; None when a class has fewer than
+    2. The trees' AUC is None (with ``boosting_note``) when a training fold has fewer than
+    2 x min_samples_leaf landings: no tree can split there, so every prediction would be the
+    fold's base rate and the AUC would measure nothing (seen on the demonstration's first 28
+    landings: 0.47 from constant trees)."""
     trees = {**RISK_DEFAULTS["boosting"], **(boosting or {})}
     from sklearn.ensemble import HistGradientBoostingClassifier
     from sklearn.linear_model import LogisticRegression
@@ -179,14 +183,26 @@ def cv_auc(y: np.ndarray, z: np.ndarray, *, folds: int = RISK_DEFAULTS["folds"],
     if k < 2:
         return {"folds": k, "logistic_auc": None, "boosting_auc": None}
     cv = StratifiedKFold(n_splits=k, shuffle=True, random_state=seed)
+    splits = list(cv.split(z, y))
+    leaf = int(trees["min_samples_leaf"])
+    n_train = min(len(tr) for tr, _ in splits)
+    grow = n_train >= 2 * leaf
     p_log, p_gb = np.empty(y.size), np.empty(y.size)
-    for tr, te in cv.split(z, y):
+    for tr, te in splits:
         lr = LogisticRegression(C=np.inf, max_iter=1000).fit(z[tr], y[tr])  # unpenalised, as the fit
         p_log[te] = lr.predict_proba(z[te])[:, 1]
-        gb = HistGradientBoostingClassifier(max_depth=int(trees["max_depth"]), learning_rate=float(trees["learning_rate"]),
-                                            max_iter=int(trees["max_iter"]), random_state=seed)
-        p_gb[te] = gb.fit(z[tr], y[tr]).predict_proba(z[te])[:, 1]
-    return {"folds": k, "logistic_auc": float(roc_auc_score(y, p_log)), "boosting_auc": float(roc_auc_score(y, p_gb))}
+        if grow:
+            gb = HistGradientBoostingClassifier(max_depth=int(trees["max_depth"]),
+                                                learning_rate=float(trees["learning_rate"]),
+                                                max_iter=int(trees["max_iter"]), min_samples_leaf=leaf,
+                                                random_state=seed)
+            p_gb[te] = gb.fit(z[tr], y[tr]).predict_proba(z[te])[:, 1]
+    out = {"folds": k, "logistic_auc": float(roc_auc_score(y, p_log)),
+           "boosting_auc": float(roc_auc_score(y, p_gb)) if grow else None}
+    if not grow:
+        out["boosting_note"] = (f"not computed: the smallest training fold has {n_train} landings, fewer than two "
+                                f"leaves of {leaf} (study.risk.boosting.min_samples_leaf), so no tree could split")
+    return out
 
 
 def probability_map(fit: LogisticFit, i: int, j: int, grid: np.ndarray) -> np.ndarray:
