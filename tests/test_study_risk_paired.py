@@ -357,3 +357,26 @@ def test_paired_summary_counts_as_paired_json_does():
     assert tab.loc["noise", "above_noise_floor"] == "(the noise floor)"
     assert tab.loc["noise", "same_optimum"] == "5 of 5" and tab.loc["var", "same_optimum"] == ""
     assert tab.loc["noise", "median_abs_peak_difference_same_optimum_n"] == pytest.approx(10.0)
+
+
+def test_each_peak_difference_carries_the_sum_of_both_mesh_error_bars():
+    """With refinement on, a landing's difference gets the sum of the two runs' error bars (they
+    refine on different meshes, so the errors need not cancel); a landing without an error bar in
+    either run has none (None, not 0). The figure draws the bars and its caption gives the median."""
+    from skiacl.figures.captions import paired_caption
+    from skiacl.figures.risk import fig_paired
+    from skiacl.study.paired import compare_variants
+    base = pd.DataFrame({"index": range(4), "included": [True] * 4, "injury_prone": [True, False, False, False],
+                         "peak_acl_max": [2500.0, 1500.0, 1900.0, 500.0], "peak_acl_error": [30.0, 10.0, np.nan, 4.0]})
+    var = base.assign(peak_acl_max=[2400.0, 1600.0, 2100.0, 520.0], peak_acl_error=[20.0, -5.0, 7.0, 6.0],
+                      injury_prone=[True, False, True, False])
+    r = compare_pair(base, var)
+    assert r["peak_difference_error_per_landing"] == {0: 50.0, 1: 15.0, 2: None, 3: 10.0}
+    assert r["median_peak_difference_error"] == 15.0
+    assert "peak_difference_error_per_landing" not in compare_pair(base.drop(columns="peak_acl_error"), var)
+    out = compare_variants({"base": base, "var": var})
+    out.update(threshold_base=2000.0)
+    fig = fig_paired(out, base, caption_note="SYNTHETIC")
+    ax = fig.axes[0]
+    assert "numerical error (mesh)" in ax.get_legend_handles_labels()[1]
+    assert "median var 15 N" in paired_caption(out, True)

@@ -231,6 +231,11 @@ def paired_caption(paired: Mapping, synthetic: bool) -> str:
             "landing): the change of each landing's deciding peak ACL force against base's peak (dashed: the "
             "threshold), with the landings whose class changed marked; HL: the Hodges-Lehmann shift with its "
             f"{100 * paired['confidence']:.0f} % interval (sampling uncertainty).")
+    meds = {v: r["median_peak_difference_error"] for v, r in paired["variants"].items()
+            if r.get("median_peak_difference_error") is not None}
+    if meds:
+        text += (" Vertical bars: each difference's numerical error, the sum of the two landings' mesh error bars "
+                 "(median " + ", ".join(f"{v} {e:.0f} N" for v, e in meds.items()) + ").")
     nf = paired.get("noise_floor_variant")
     if nf:
         text += (f" Shaded: the central 95 % of the changes of the noise-floor variant ({nf}), which differs from "

@@ -5,7 +5,8 @@
   its own perturbation, coloured by class (numerically uncertain ones apart); beside it one
   partial-dependence curve per component with its pointwise interval.
 * :func:`fig_paired`: per sweep variant, each landing's change of its deciding peak ACL force
-  against base (N) over base's peak, the class changes marked, the noise floor's range shaded.
+  against base (N) over base's peak with its numerical error bar, the class changes marked, the
+  noise floor's range shaded.
 
 Their captions: :func:`skiacl.figures.captions.risk_caption` and :func:`~skiacl.figures.captions.paired_caption`.
 """
@@ -109,6 +110,13 @@ def fig_paired(paired: Mapping, base_class: pd.DataFrame, *, caption_note: str, 
             x, y = peaks.reindex(idx).to_numpy(float), np.array(list(per.values()), float)
             if band is not None:
                 ax.axhspan(band[0], band[1], color="#bbbbbb", alpha=0.5, lw=0, label=f"noise floor ({nf}), 95 %")
+            errs = r.get("peak_difference_error_per_landing")
+            if errs:  # each difference's numerical error bar (the sum of both mesh error bars)
+                e = np.array([np.nan if errs.get(i) is None else errs[i] for i in per], float)
+                ok = np.isfinite(e)
+                if ok.any():
+                    ax.errorbar(x[ok], y[ok], yerr=e[ok], fmt="none", ecolor="#777777", elinewidth=0.5, alpha=0.7,
+                                label="numerical error (mesh)")
             ax.scatter(x, y, s=8, c="k", alpha=0.6, lw=0, label="landing")
             up, down = set(r["became_injury_prone"]), set(r["became_non_injury_prone"])
             for sel, col, mk, lab in ((up, RIGHT, "^", "became injury prone"), (down, LEFT, "v", "became not injury prone")):

@@ -25,7 +25,11 @@ comparison is therefore paired, landing by landing, over the landings included i
   the Wilcoxon signed-rank test (``scipy.stats.wilcoxon``) and the Hodges-Lehmann shift (the
   median of the Walsh averages (d_i + d_j)/2, i <= j) with its distribution-free interval: the
   Walsh averages of ranks c+1 and M-c, M = n(n+1)/2, c the largest count with
-  P(T+ <= c) <= alpha/2 under the exact null distribution of the signed-rank statistic T+.
+  P(T+ <= c) <= alpha/2 under the exact null distribution of the signed-rank statistic T+;
+* **each difference's numerical error:** where both tables carry ``peak_acl_error`` (the mesh
+  error bar of each landing's deciding peak, refinement on), the error of d is bounded by the sum
+  of the two (each run refines on its own mesh, so the errors need not cancel); its per-landing
+  value and median are given beside the differences (the sampling interval is the HL one).
 """
 from __future__ import annotations
 
@@ -126,6 +130,8 @@ def compare_pair(base: pd.DataFrame, variant: pd.DataFrame, *, confidence: float
     """The paired comparison (module docstring) of two classification tables (columns index,
     included, injury_prone, peak_acl_max), over the landings included in both."""
     cols = ["index", "included", "injury_prone", "peak_acl_max"]
+    err = "peak_acl_error" in base and "peak_acl_error" in variant
+    cols += ["peak_acl_error"] if err else []
     m = base[cols].merge(variant[cols], on="index", suffixes=("_base", "_variant"), validate="one_to_one")
     both = m[m["included_base"].astype(bool) & m["included_variant"].astype(bool)]
     x, y = both["injury_prone_base"].to_numpy(bool), both["injury_prone_variant"].to_numpy(bool)
@@ -133,7 +139,13 @@ def compare_pair(base: pd.DataFrame, variant: pd.DataFrame, *, confidence: float
     diff, lo, hi = newcombe_paired_ci(a, b, c, d, confidence)
     delta = both["peak_acl_max_variant"].to_numpy(float) - both["peak_acl_max_base"].to_numpy(float)
     idx = both["index"].to_numpy(int)
-    return {"n_paired": int(len(both)), "n_only_base_included": int((m["included_base"] & ~m["included_variant"]).sum()),
+    out_err = {}
+    if err:  # the error of d: the sum of both mesh error bars (NaN where either has none)
+        e = np.abs(both["peak_acl_error_base"].to_numpy(float)) + np.abs(both["peak_acl_error_variant"].to_numpy(float))
+        out_err = {"peak_difference_error_per_landing": {int(i): (float(v) if np.isfinite(v) else None)
+                                                         for i, v in zip(idx, e)},
+                   "median_peak_difference_error": float(np.nanmedian(e)) if np.isfinite(e).any() else None}
+    return {**out_err, "n_paired": int(len(both)), "n_only_base_included": int((m["included_base"] & ~m["included_variant"]).sum()),
             "n_only_variant_included": int((~m["included_base"] & m["included_variant"]).sum()),
             "table": {"both": a, "base_only": b, "variant_only": c, "neither": d},
             "became_injury_prone": idx[~x & y].tolist(), "became_non_injury_prone": idx[x & ~y].tolist(),
@@ -221,7 +233,7 @@ def paired_summary(paired: dict) -> pd.DataFrame:
     """paired.json (:func:`compare_variants`) as a table, one row per variant against base: the
     landings paired, the class changes each way with McNemar's exact p, both fractions and their
     difference with Newcombe's interval, the Hodges-Lehmann peak shift (N) with its interval and
-    the Wilcoxon p, and against the noise floor (its one-sided p and the verdict); for the
+    the Wilcoxon p, the median numerical error of a landing's difference (N), and against the noise floor (its one-sided p and the verdict); for the
     noise-floor variant, on how many landings the two runs reached the same optimum and the median
     |peak difference| (N) at the same and at another optimum."""
     nan = float("nan")
@@ -237,6 +249,7 @@ def paired_summary(paired: dict) -> pd.DataFrame:
                "fraction_difference_ci_high": num(r["fraction_difference_ci_high"]),
                "hl_shift_n": num(pdiff.get("hl_shift")), "hl_ci_low_n": num(pdiff.get("hl_ci_low")),
                "hl_ci_high_n": num(pdiff.get("hl_ci_high")), "wilcoxon_p": num(pdiff.get("pvalue")),
+               "median_difference_error_n": num(r.get("median_peak_difference_error")),
                "above_noise_floor": ("(the noise floor)" if name == paired.get("noise_floor_variant") else
                                      str(r["above_noise_floor"]).lower() if "above_noise_floor" in r else ""),
                "noise_floor_p": num(r.get("noise_abs_change_pvalue")), "same_optimum": "",
