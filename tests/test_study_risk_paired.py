@@ -380,3 +380,30 @@ def test_each_peak_difference_carries_the_sum_of_both_mesh_error_bars():
     ax = fig.axes[0]
     assert "numerical error (mesh)" in ax.get_legend_handles_labels()[1]
     assert "median var 15 N" in paired_caption(out, True)
+
+
+def test_the_risk_figure_draws_the_fit_without_the_uncertain_landings():
+    """Both uncertainties in fig_risk: the band of each curve is the sampling interval, the dashed
+    line the same model fitted without the numerically uncertain landings, evaluated at the same
+    ε in degrees (each fit standardised by its own SDs)."""
+    from skiacl.figures.captions import risk_caption
+    from skiacl.figures.risk import fig_risk, fit_from_json
+    z, y = simulate(400, 6)
+    sd = np.array([9.2, 9.4, 8.7, 5.2, 9.4, 8.7, 5.2])
+    df = pd.DataFrame(z * sd, columns=list(COMPONENTS))
+    df["index"], df["included"], df["injury_prone"] = np.arange(400), True, y
+    df["numerically_uncertain"] = np.arange(400) % 10 == 0
+    risk = risk_analysis(df, seed=2)
+    fig = fig_risk(df, risk, caption_note="SYNTHETIC")
+    trunk = next(a for a in fig.axes if a.get_title().startswith("trunk"))
+    dashed = [ln for ln in trunk.get_lines() if ln.get_linestyle() == "--"]
+    assert len(dashed) == 1
+    x, p = dashed[0].get_data()
+    wo = risk["without_uncertain"]
+    want = fit_from_json(wo).params
+    sd0 = wo["components"][0]["sd_deg"]
+    assert np.allclose(p, 1 / (1 + np.exp(-(want[0] + want[1] * x / sd0))), rtol=1e-12)
+    assert "Dashed: the same model fitted without the 40 numerically uncertain" in risk_caption(risk, True)
+    none = risk_analysis(df.assign(numerically_uncertain=False), seed=2)
+    trunk = next(a for a in fig_risk(df, none, caption_note="").axes if a.get_title().startswith("trunk"))
+    assert not [ln for ln in trunk.get_lines() if ln.get_linestyle() == "--"]

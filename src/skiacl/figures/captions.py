@@ -214,6 +214,9 @@ def risk_caption(risk: Mapping, synthetic: bool) -> str:
                      "not computed (too few landings per fold for a tree to split)")
             text += f" Cross-validated AUC: logistic {cv['logistic_auc']:.2f}, boosted trees {trees}."
         w = risk["without_uncertain"]
+        if risk["n_uncertain"] and w.get("status") == "fitted":
+            text += (f" Dashed: the same model fitted without the {risk['n_uncertain']} numerically uncertain "
+                     "landings (the numerical uncertainty of the fit; the band is the sampling uncertainty).")
         if risk["n_uncertain"] and "most_influential" in w:
             text += (f" Without the {risk['n_uncertain']} numerically uncertain landings the strongest "
                      f"component is {component_label(w['most_influential'][0])} (see risk.json).")

@@ -46,6 +46,10 @@ def fig_risk(classification: pd.DataFrame, risk: Mapping, *, caption_note: str, 
             return finish(fig, caption_note, out)
         fit = fit_from_json(blk)
         sd = {c["name"]: c["sd_deg"] for c in blk["components"]}
+        wo = risk.get("without_uncertain") or {}
+        # the numerical uncertainty of the fit: the same model without the numerically uncertain landings
+        fit_wo = fit_from_json(wo) if risk.get("n_uncertain") and wo.get("status") == "fitted" else None
+        sd_wo = {c["name"]: c["sd_deg"] for c in wo.get("components", [])}
         i, j = (COMPONENTS.index(c) for c in blk["most_influential"])
         gs = fig.add_gridspec(2, 6)
         ax = fig.add_subplot(gs[:, :2])
@@ -71,6 +75,11 @@ def fig_risk(classification: pd.DataFrame, risk: Mapping, *, caption_note: str, 
             x = g * sd[c]
             a.fill_between(x, lo, hi, color=RIGHT, alpha=0.2, lw=0)
             a.plot(x, p, color=RIGHT, lw=1.2)
+            if fit_wo is not None:  # its own standardisation: z = eps / its SD
+                a.plot(x, partial_dependence(fit_wo, k, x / sd_wo[c], float(risk["confidence"]))[0], color="k",
+                       lw=0.8, ls="--", label=f"without the {risk['n_uncertain']} numerically uncertain")
+                if k == 0:
+                    a.legend(fontsize=5, frameon=False, loc="upper left")
             row = blk["components"][k]
             a.set_title(f"{component_label(c)}: OR {format_or_na(row['odds_ratio'])}/SD, "
                         f"p {format_or_na(row['lr_pvalue'], '.2g')}", fontsize=7)
