@@ -41,7 +41,7 @@ def test_caption_says_synthetic_and_the_final_numbers():
 def test_rule_function_writes_figure_and_caption(tmp_path):
     from skiacl.jobs.figures import run_fig_convergence
     df = _table().assign(status=np.where(_table()["included"], "converged", "failed"), return_status="",
-                         attempts="", peak_leg="r")
+                         attempts="", peak_leg="r", peak_acl_max=[2500.0, 2100.0, float("nan"), 1500.0, 2300.0])
     csv = tmp_path / "classification.csv"
     df.to_csv(csv, index=False)
     rec = tmp_path / "recording.json"
@@ -51,3 +51,28 @@ def test_rule_function_writes_figure_and_caption(tmp_path):
     assert (tmp_path / "fig.pdf").stat().st_size > 0 and (tmp_path / "fig.png").stat().st_size > 0
     text = (tmp_path / "fig.caption.txt").read_text()
     assert "SYNTHETIC" in text and "90 % Clopper-Pearson" in text and "75.0 %" in text
+    summ = tmp_path / "summary.json"
+    summ.write_text(json.dumps({"numerically_uncertain_indices": [4]}))
+    run_fig_convergence(csv, rec, tmp_path / "fig.pdf", tmp_path / "fig.caption.txt", confidence=0.9, dpi=50,
+                        summary_json=summ, log=lambda _m: None)
+    assert "finally 50.0-75.0 %" in (tmp_path / "fig.caption.txt").read_text()  # landing 4 (prone) uncertain
+
+
+def test_running_numerical_bounds_count_the_uncertain_landings_and_end_at_the_summarys():
+    """The running bounds count the uncertain landings seen so far (by hand on the table: landing 1
+    not injury prone and uncertain, landing 3 injury prone and uncertain; the failed landing 2 is
+    ignored even if listed), and at the end equal classify.numerical_bounds of the whole table."""
+    from skiacl.study.classify import numerical_bounds
+    df = _table().assign(numerically_uncertain=[True, False, False, True, False])  # indices 3 and 1
+    t = running_fraction(df, 0.95, uncertain=[1, 2, 3])
+    assert t["n_uncertain"].tolist() == [0, 1, 1, 2, 2]
+    # index order 0 (prone), 1 (not, uncertain), 2 (failed), 3 (prone, uncertain), 4 (prone)
+    assert t["fraction_numerical_low"].tolist() == pytest.approx([1.0, 0.5, 0.5, 1 / 3, 2 / 4])
+    assert t["fraction_numerical_high"].tolist() == pytest.approx([1.0, 1.0, 1.0, 1.0, 1.0])
+    b = numerical_bounds(df, (), 0.95)
+    last = t.iloc[-1]
+    assert (last["fraction_numerical_low"], last["fraction_numerical_high"]) == \
+        pytest.approx((b["fraction_numerical_low"], b["fraction_numerical_high"]))
+    c = convergence_caption(True, t, 0.95)
+    assert "Dark band: the numerical bounds, the 2 landings whose class could flip" in c and "finally 50.0-100.0 %" in c
+    assert "the numerical bounds are the fraction" in convergence_caption(True, running_fraction(_table()), 0.95)

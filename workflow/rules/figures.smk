@@ -138,9 +138,10 @@ rule fig_reference_acl:
 
 
 rule fig_convergence:
-    """Monte Carlo convergence: running injury-prone fraction with its interval vs landings."""
+    """Monte Carlo convergence: running injury-prone fraction with its interval and numerical bounds vs landings."""
     input:
         classification="results/{variant}/classification.csv",
+        summary="results/{variant}/summary.json",
         recording="results/{variant}/recording.json",
     output:
         pdf="results/{variant}/figures/fig_mc_convergence.pdf",

@@ -9,4 +9,5 @@ with job_environment(snakemake.log[0], snakemake.threads) as log:
 
     run_fig_convergence(snakemake.input.classification, snakemake.input.recording,
                         snakemake.output.pdf, snakemake.output.caption,
-                        confidence=snakemake.params.confidence, dpi=snakemake.params.dpi, log=log)
+                        confidence=snakemake.params.confidence, summary_json=snakemake.input.summary,
+                        dpi=snakemake.params.dpi, log=log)

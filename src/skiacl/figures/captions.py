@@ -177,6 +177,13 @@ def convergence_caption(synthetic: bool, table: pd.DataFrame, confidence: float)
         text += (f" After all {int(last['n_landings'])} landings ({int(last['n_included'])} included): "
                  f"{100 * last['fraction']:.1f} % ({100 * last['ci_low']:.1f}-{100 * last['ci_high']:.1f} %), "
                  f"interval width {100 * (last['ci_high'] - last['ci_low']):.1f} percentage points.")
+        if "n_uncertain" in table and int(last["n_uncertain"]):
+            text += (f" Dark band: the numerical bounds, the {int(last['n_uncertain'])} landings whose class could "
+                     "flip within their numerical error (mesh error, solver starts) counted first as not injury prone, "
+                     f"then as injury prone: finally {100 * last['fraction_numerical_low']:.1f}-"
+                     f"{100 * last['fraction_numerical_high']:.1f} %.")
+        elif "n_uncertain" in table:
+            text += " No landing's class could flip within its numerical error: the numerical bounds are the fraction."
     return mark_synthetic(text, synthetic)
 
 

@@ -16,7 +16,8 @@ __all__ = ["fig_convergence"]
 
 def fig_convergence(table: pd.DataFrame, *, caption_note: str, confidence: float = 0.95,
                     out: str | os.PathLike | None = None):
-    """Running injury-prone fraction (%) with its interval (shaded) against the number of landings."""
+    """Running injury-prone fraction (%) with its interval (light, sampling) and its numerical
+    bounds (dark, where some landing's class could flip) against the number of landings."""
     with style():
         fig = Figure(figsize=(5.6, 3.4), constrained_layout=True)
         ax = fig.add_subplot()
@@ -25,6 +26,10 @@ def fig_convergence(table: pd.DataFrame, *, caption_note: str, confidence: float
         ok = np.isfinite(f)
         ax.fill_between(x[ok], lo[ok], hi[ok], color=RIGHT, alpha=0.2, lw=0,
                         label=f"{100 * confidence:.0f} % Clopper-Pearson interval")
+        if "fraction_numerical_low" in table and (table["n_uncertain"].to_numpy() > 0).any():
+            nlo, nhi = (100 * table[c].to_numpy(float) for c in ("fraction_numerical_low", "fraction_numerical_high"))
+            ax.fill_between(x[ok], nlo[ok], nhi[ok], color="k", alpha=0.25, lw=0, step="post",
+                            label="numerical bounds (class could flip)")
         ax.plot(x[ok], f[ok], color=RIGHT, lw=1.5, label="injury-prone fraction")
         ax.set_xlabel("Landings included (seeded order)")
         ax.set_ylabel("Injury-prone landings (%)")

@@ -212,10 +212,13 @@ def run_fig_reference_acl(reference_h5, reference_json, recording_json, out_pdf,
 
 
 def run_fig_convergence(classification_csv, recording_json, out_pdf, caption_txt, *, confidence: float = 0.95,
-                        dpi: int = 150, log: Log = stamp) -> None:
+                        summary_json=None, dpi: int = 150, log: Log = stamp) -> None:
     """Monte Carlo convergence: the running injury-prone fraction with its Clopper-Pearson interval
-    against the number of landings included, in the seeded order (``skiacl.study.convergence``)."""
+    against the number of landings included, in the seeded order (``skiacl.study.convergence``),
+    and, given the classify job's ``summary_json``, its running numerical bounds (the landings of
+    its ``numerically_uncertain_indices``)."""
     synthetic, note = figure_context(recording_json)
-    table = running_fraction(read_classification(classification_csv), float(confidence))
+    unc = read_json(summary_json).get("numerically_uncertain_indices", []) if summary_json is not None else ()
+    table = running_fraction(read_classification(classification_csv), float(confidence), uncertain=unc)
     fig = fig_convergence(table, caption_note=note, confidence=float(confidence))
     save_outputs(fig, out_pdf, caption_txt, convergence_caption(synthetic, table, float(confidence)), dpi, log)
