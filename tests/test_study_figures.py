@@ -242,3 +242,30 @@ def test_captions():
         caption("sweep", False, treshold=2000)
     with pytest.raises(ValueError):
         caption("nope", False)
+
+
+def test_fig3ab_draws_the_median_interval_and_the_uncertain_landings():
+    """Both uncertainties in Fig. 3a/b: notched boxes (the median's interval, sampling) and one open
+    diamond per numerically uncertain landing and angle at its own value in its own panel
+    (numerical); the caption counts them per panel."""
+    from skiacl.figures.captions import caption
+    from skiacl.study.stats import posture_variables
+    df = classify(random_landings(80, seed=3), 2000.0)
+    inc = df.index[df["included"]]
+    df["numerically_uncertain"] = False
+    df.loc[inc[:3], "numerically_uncertain"] = True
+    fig = fig_posture_boxplots(df, caption_note=NOTE)
+    pv = posture_variables(df)
+    for ax, flag in zip(fig.axes, (True, False)):
+        sel = df["numerically_uncertain"] & (df["injury_prone"] == flag) & df["included"]
+        diamonds = [ln for ln in ax.get_lines() if ln.get_marker() == "D"]
+        got = sorted(float(v) for ln in diamonds for v in ln.get_ydata())
+        want = sorted(float(v) for c in ("trunk", "hip_p", "hip_cl", "knee_p", "knee_cl", "ankle_p", "ankle_cl")
+                      for v in pv.loc[sel, c] if np.isfinite(v))
+        assert got == want
+    assert sum(len(ln.get_ydata()) for ax in fig.axes for ln in ax.get_lines() if ln.get_marker() == "D") == 3 * 7
+    legend = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+    assert "numerically uncertain (class could flip)" in legend
+    text = caption("posture_boxplots", True, n_injury_prone=5, n_non_injury_prone=70, threshold=2000.0,
+                   n_uncertain_injury_prone=1, n_uncertain_non_injury_prone=2)
+    assert "notches: the median's interval" in text and "the 1 and 2 numerically uncertain landings" in text

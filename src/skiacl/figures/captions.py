@@ -66,9 +66,15 @@ _CAPTIONS: dict = {
     "posture_boxplots": [
         ("Figure 3a/b. Trunk orientation and hip, knee and ankle angles at initial ground contact of the leg "
          "with the peak ACL force (P) and of the contralateral leg (CL), for injury-prone (a) and "
-         "non-injury-prone (b) landings. Boxes: median and quartiles; whiskers: 1.5 interquartile ranges.", ()),
+         "non-injury-prone (b) landings. Boxes: median and quartiles; whiskers: 1.5 interquartile ranges; "
+         "notches: the median's interval, 1.57 IQR/sqrt(n) (McGill, Tukey & Larsen 1978; about 95 % for comparing "
+         "two medians), the sampling uncertainty.", ()),
         ("{n_injury_prone} injury-prone and {n_non_injury_prone} non-injury-prone landings.",
          ("n_injury_prone", "n_non_injury_prone")),
+        ("Open diamonds: the {n_uncertain_injury_prone} and {n_uncertain_non_injury_prone} numerically uncertain "
+         "landings of (a) and (b), whose class could flip within their numerical error (mesh error, solver "
+         "starts), so that they could belong to the other panel: the numerical uncertainty.",
+         ("n_uncertain_injury_prone", "n_uncertain_non_injury_prone")),
         ("Threshold {threshold:.0f} N.", ("threshold",)),
     ],
     "medoid_stick_figures": [

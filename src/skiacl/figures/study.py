@@ -6,6 +6,7 @@ import math
 import os
 from typing import Mapping, Sequence
 
+import matplotlib.lines
 import matplotlib.patches
 import numpy as np
 import pandas as pd
@@ -63,9 +64,12 @@ def fig_posture_boxplots(df: pd.DataFrame, *, caption_note: str, out: str | os.P
     """Figure 3a/b: box plots (median, quartiles, whiskers at 1.5 IQR) of the trunk orientation
     and the hip, knee and ankle angles (deg) at IGC of the leg with the peak ACL force (P) and the
     contralateral leg (CL), for the injury-prone (a) and the non-injury-prone (b) landings of a
-    classified table (:func:`skiacl.study.classify.classify`)."""
+    classified table (:func:`skiacl.study.classify.classify`). Notches: the median's interval
+    (sampling uncertainty); open diamonds: the numerically uncertain landings, whose class could
+    flip (numerical uncertainty)."""
     pv = posture_variables(df)
     pv = pv[pv["included"].astype(bool)]
+    unc = df["numerically_uncertain"].astype(bool) if "numerically_uncertain" in df else pd.Series(False, index=df.index)
     order = ["Trunk", "Hip P", "Hip CL", "Knee P", "Knee CL", "Ankle P", "Ankle CL"]
     cols = ["trunk", "hip_p", "hip_cl", "knee_p", "knee_cl", "ankle_p", "ankle_cl"]
     legs = ["trunk", "P", "CL", "P", "CL", "P", "CL"]
@@ -79,14 +83,22 @@ def fig_posture_boxplots(df: pd.DataFrame, *, caption_note: str, out: str | os.P
             data = [d[np.isfinite(d)] for d in data]
             pos = [k for k, d in enumerate(data) if d.size]
             if pos:
-                # matplotlib's own boxplot (seaborn 0.13 passes the deprecated ``vert`` to it)
-                bp = ax.boxplot([data[k] for k in pos], positions=pos, widths=0.6, patch_artist=True,
+                # matplotlib's own boxplot (seaborn 0.13 passes the deprecated ``vert`` to it); the
+                # notches are the median's interval, 1.57 IQR / sqrt(n) (McGill, Tukey & Larsen 1978)
+                bp = ax.boxplot([data[k] for k in pos], positions=pos, widths=0.6, patch_artist=True, notch=True,
                                 whis=1.5, medianprops={"color": "k", "lw": 1.0},
                                 flierprops={"marker": "o", "ms": 1.8, "mfc": "0.3", "mec": "none"})
                 for k, box in zip(pos, bp["boxes"]):
                     box.set_facecolor(palette[legs[k]])
                     box.set_edgecolor("0.2")
                     box.set_linewidth(0.8)
+                gu = g[unc.reindex(g.index, fill_value=False).to_numpy(bool)]
+                for k in pos:  # the numerically uncertain landings: their class could flip
+                    y = gu[cols[k]].to_numpy(float)
+                    y = y[np.isfinite(y)]
+                    if y.size:
+                        off = np.linspace(-0.18, 0.18, y.size) if y.size > 1 else np.zeros(1)
+                        ax.plot(k + off, y, ls="none", marker="D", ms=3.0, mfc="none", mec="k", mew=0.6)
             else:
                 ax.text(0.5, 0.5, "no landings", transform=ax.transAxes, ha="center")
             ax.set_xticks(range(len(order)), order)
@@ -97,6 +109,9 @@ def fig_posture_boxplots(df: pd.DataFrame, *, caption_note: str, out: str | os.P
             ax.tick_params(axis="x", labelsize=7, rotation=30)
         handles = [matplotlib.patches.Patch(color=palette[k], label=lab) for k, lab in
                    (("P", "leg with peak ACL force (P)"), ("CL", "contralateral leg (CL)"))]
+        if (unc & df["included"].astype(bool)).any():
+            handles.append(matplotlib.lines.Line2D([], [], ls="none", marker="D", ms=3.0, mfc="none", mec="k",
+                                                   mew=0.6, label="numerically uncertain (class could flip)"))
         # below the panels, in the strip finish reserves: never on the data
         fig.legend(handles=handles, fontsize=7, frameon=False, loc="lower left", ncol=2, bbox_to_anchor=(0.0, 0.0))
         sns.despine(fig=fig)

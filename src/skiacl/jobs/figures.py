@@ -120,6 +120,10 @@ def run_fig_posture_boxplots(classification_csv, recording_json, out_pdf, captio
     fig = fig_posture_boxplots(df, caption_note=note)
     numbers = {"n_injury_prone": int(inc["injury_prone"].sum()), "n_non_injury_prone": int((~inc["injury_prone"]).sum()),
                "threshold": float(acl_threshold_n)}
+    if "numerically_uncertain" in inc:
+        u = inc["numerically_uncertain"]
+        numbers.update(n_uncertain_injury_prone=int((u & inc["injury_prone"]).sum()),
+                       n_uncertain_non_injury_prone=int((u & ~inc["injury_prone"]).sum()))
     save_outputs(fig, out_pdf, caption_txt, caption("posture_boxplots", synthetic, **numbers), dpi, log)
 
 
