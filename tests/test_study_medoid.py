@@ -105,3 +105,28 @@ def test_group_of_one_ties_and_empty_group():
         medoid_landings(df, variables=("trunk", "elbow_p"))
     # the diff variables can be chosen instead of CL
     assert medoid_landings(df, variables=("trunk", "knee_p", "knee_diff"))["non_injury_prone"] == 1
+
+
+def test_medoid_carries_its_peak_its_mesh_error_and_whether_its_class_could_flip():
+    """medoids.json gives each medoid's deciding peak (N) with its mesh error and its
+    numerically-uncertain flag, read from the medoid's own row; the Fig. 3c/d caption states them
+    (the medoid is one landing: its numerical uncertainty is its own error bar)."""
+    from skiacl.figures.captions import caption
+    from skiacl.jobs.figures import medoid_caption_numbers
+    rows = [{"index": 10, **IP, "trunk": 10}, {"index": 11, **IP, "trunk": 12}, {"index": 12, **IP, "trunk": 30},
+            {"index": 20, **SAFE}, {"index": 21, **SAFE, "knee_l": 70}]
+    df = landings(rows)
+    df["peak_acl_error"] = np.where(df["index"] == 11, 120.0, np.where(df["index"] == 20, 15.0, np.nan))
+    df["numerically_uncertain"] = df["index"] == 11
+    s = medoid_summary(df)
+    ip, safe = s["injury_prone"], s["non_injury_prone"]
+    assert ip["index"] == 11 and (ip["peak_acl_max"], ip["peak_acl_error"], ip["numerically_uncertain"]) == \
+        (3000.0, 120.0, True)
+    assert safe["index"] == 20 and (safe["peak_acl_max"], safe["peak_acl_error"], safe["numerically_uncertain"]) == \
+        (900.0, 15.0, False)
+    text = caption("medoid_stick_figures", False, **medoid_caption_numbers(s))
+    assert "Its deciding peak ACL force: 3000 N ± 120 N (mesh error). It is numerically uncertain" in text
+    assert "Its deciding peak ACL force: 900 N ± 15 N (mesh error)." in text and text.count("numerically uncertain") == 1
+    bare = medoid_summary(landings(rows))  # no refinement columns: the peak alone
+    assert bare["injury_prone"]["peak_acl_error"] is None
+    assert "3000 N." in caption("medoid_stick_figures", False, **medoid_caption_numbers(bare))

@@ -87,10 +87,19 @@ _CAPTIONS: dict = {
         (". Leg with the peak ACL force in vermillion, contralateral leg in blue.", ()),
         ("(c) is landing {index_injury_prone}, {distance_injury_prone:.2f} SD from the median of the "
          "{n_injury_prone} injury-prone landings.", ("index_injury_prone", "distance_injury_prone", "n_injury_prone")),
+        ("Its deciding peak ACL force: {peak_injury_prone:.0f} N", ("peak_injury_prone",)),
+        ("± {error_injury_prone:.0f} N (mesh error)", ("error_injury_prone",)),
+        (".", ("peak_injury_prone",)),
+        ("It is numerically uncertain: its class could flip within its numerical error.", ("uncertain_injury_prone",)),
         ("(c) is empty: no injury-prone landing.", ("no_injury_prone",)),
         ("(d) is landing {index_non_injury_prone}, {distance_non_injury_prone:.2f} SD from the median of the "
          "{n_non_injury_prone} non-injury-prone landings.",
          ("index_non_injury_prone", "distance_non_injury_prone", "n_non_injury_prone")),
+        ("Its deciding peak ACL force: {peak_non_injury_prone:.0f} N", ("peak_non_injury_prone",)),
+        ("± {error_non_injury_prone:.0f} N (mesh error)", ("error_non_injury_prone",)),
+        (".", ("peak_non_injury_prone",)),
+        ("It is numerically uncertain: its class could flip within its numerical error.",
+         ("uncertain_non_injury_prone",)),
         ("(d) is empty: no non-injury-prone landing.", ("no_non_injury_prone",)),
     ],
     "reference_acl": [

@@ -129,7 +129,8 @@ def run_fig_posture_boxplots(classification_csv, recording_json, out_pdf, captio
 
 def medoid_caption_numbers(medoids: Mapping) -> dict:
     """Caption numbers of Fig. 3c/d from a medoids.json mapping: ``index_<group>``,
-    ``distance_<group>``, ``n_<group>``, or ``no_<group>`` for a group without a landing."""
+    ``distance_<group>``, ``n_<group>``, ``peak_<group>`` and ``error_<group>`` (N, where known),
+    ``uncertain_<group>`` (its class could flip), or ``no_<group>`` for a group without a landing."""
     out: dict = {}
     for g, m in medoids.items():
         if m.get("index") is None:
@@ -137,6 +138,12 @@ def medoid_caption_numbers(medoids: Mapping) -> dict:
         else:
             out.update({f"index_{g}": int(m["index"]), f"distance_{g}": float(m["distance"]),
                         f"n_{g}": int(m["n_candidates"])})
+            if m.get("peak_acl_max") is not None:
+                out[f"peak_{g}"] = float(m["peak_acl_max"])
+                if m.get("peak_acl_error") is not None:
+                    out[f"error_{g}"] = float(m["peak_acl_error"])
+            if m.get("numerically_uncertain"):
+                out[f"uncertain_{g}"] = True
     return out
 
 

@@ -101,7 +101,10 @@ def medoid_summary(classification: pd.DataFrame,
                    variables: Sequence[str] = MEDOID_VARIABLES) -> dict[str, dict]:
     """Per group: ``index`` (the medoid's, or None), ``distance`` (SD units), ``n_candidates``,
     ``peak_leg``, ``posture`` (the medoid's variables, deg), ``median`` and ``sd`` (the group's,
-    deg; None where undefined), ``variables``. The content of ``results/<variant>/medoids.json``."""
+    deg; None where undefined), ``variables``, and the medoid's deciding peak ACL force
+    ``peak_acl_max`` (N) with its mesh error ``peak_acl_error`` (N; None without refinement) and
+    ``numerically_uncertain`` (whether its class could flip; None where the table has no flag).
+    The content of ``results/<variant>/medoids.json``."""
     variables = list(variables)
     tab = medoid_table(classification, variables)
 
@@ -115,11 +118,17 @@ def medoid_summary(classification: pd.DataFrame,
         entry: dict = {"n_candidates": int(len(d)), "variables": variables,
                        "median": {v: num(m) for v, m in zip(variables, med)},
                        "sd": {v: num(s) for v, s in zip(variables, sd)},
-                       "index": None, "distance": None, "peak_leg": None, "posture": None}
+                       "index": None, "distance": None, "peak_leg": None, "posture": None,
+                       "peak_acl_max": None, "peak_acl_error": None, "numerically_uncertain": None}
         if len(d):
             m = d[d["is_medoid"]].iloc[0]
+            row = classification[classification["index"].astype(int) == int(m["index"])].iloc[0]
             entry.update(index=int(m["index"]), distance=float(m["distance"]), peak_leg=str(m["peak_leg"]),
-                         posture={v: float(m[v]) for v in variables})
+                         posture={v: float(m[v]) for v in variables},
+                         peak_acl_max=num(row["peak_acl_max"]) if "peak_acl_max" in row else None,
+                         peak_acl_error=num(row["peak_acl_error"]) if "peak_acl_error" in row else None,
+                         numerically_uncertain=(bool(row["numerically_uncertain"])
+                                                if "numerically_uncertain" in row else None))
         out[g] = entry
     return out
 
