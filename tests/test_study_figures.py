@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from skiacl.figures.captions import CAPTION_KINDS, caption
@@ -269,3 +270,22 @@ def test_fig3ab_draws_the_median_interval_and_the_uncertain_landings():
     text = caption("posture_boxplots", True, n_injury_prone=5, n_non_injury_prone=70, threshold=2000.0,
                    n_uncertain_injury_prone=1, n_uncertain_non_injury_prone=2)
     assert "notches: the median's interval" in text and "the 1 and 2 numerically uncertain landings" in text
+
+
+def test_fig2_counts_above_the_threshold_with_their_range_within_the_mesh_error():
+    """Fig. 2's count per knee with its numerical range: low counts the peaks above the threshold by
+    more than their mesh error, high those within it or above (by hand on five right knees)."""
+    from skiacl.figures.study import knee_count_bounds
+    inc = pd.DataFrame({"peak_acl_r": [2500.0, 2050.0, 1980.0, 1500.0, 2200.0],
+                        "peak_error_r": [100.0, 80.0, 30.0, 100.0, np.nan]})
+    # 2500-100 > 2000; 2050-80 < 2000 < 2050; 1980+30 > 2000; 1500+100 < 2000; 2200 (no error) counts as it is
+    assert knee_count_bounds(inc, "r", 2000.0) == (2, 4)
+    assert knee_count_bounds(inc.drop(columns="peak_error_r"), "r", 2000.0) == (None, None)
+    df = classify(random_landings(40, seed=5), 2000.0)
+    df["peak_error_r"], df["peak_error_l"] = 400.0, 0.0
+    fig = fig_peak_histograms(df, 2000.0, caption_note=NOTE)
+    right = " ".join(t.get_text() for t in fig.axes[0].texts)
+    inc = df[df["status"].isin(["converged", "acceptable"])]
+    lo, hi = knee_count_bounds(inc, "r", 2000.0)
+    assert lo < hi and f"({lo}-{hi} within" in right
+    assert "within" not in " ".join(t.get_text() for t in fig.axes[1].texts)  # zero error: no range

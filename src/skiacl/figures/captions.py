@@ -52,6 +52,8 @@ _CAPTIONS: dict = {
         ("Numerical error of each peak: its last change between impact-refined meshes (ocp.refinement); "
          "{n_numerically_uncertain} landings lie within it of the threshold, {n_uncertain_from_audit} more differ "
          "in class between solver starts (the audit).", ("n_numerically_uncertain", "n_uncertain_from_audit")),
+        ("Each panel gives the count of peaks above the threshold and, where it differs, its range when every "
+         "peak may lie anywhere within its mesh error.", ("n_numerically_uncertain",)),
         ("The peaks carry no mesh-error estimate (ocp.refinement off): the numerical bounds hold only the "
          "{n_uncertain_from_audit} landings whose class differs between solver starts (the audit).",
          ("no_mesh_error", "n_uncertain_from_audit")),

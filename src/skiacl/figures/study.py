@@ -18,7 +18,7 @@ from ..study.stats import posture_variables
 from .kit import LEFT, RIGHT, finish, named, rot, style
 from .skier import draw_skier, draw_snow
 
-__all__ = ["fig_peak_histograms", "fig_posture_boxplots", "fig_medoid_stick_figures", "fig_sweep"]
+__all__ = ["fig_peak_histograms", "knee_count_bounds", "fig_posture_boxplots", "fig_medoid_stick_figures", "fig_sweep"]
 
 
 
@@ -50,13 +50,31 @@ def fig_peak_histograms(df: pd.DataFrame, acl_threshold_n: float, *, caption_not
                 ax.text(0.5, 0.5, "no included landings", transform=ax.transAxes, ha="center")
             ax.axvline(acl_threshold_n, color="k", ls="--", lw=1.0)
             k = int((v > acl_threshold_n).sum())
-            ax.text(0.98, 0.95, f"n = {v.size}\n> {acl_threshold_n:.0f} N: {k}", transform=ax.transAxes,
-                    ha="right", va="top", fontsize=8)
+            label = f"n = {v.size}\n> {acl_threshold_n:.0f} N: {k}"
+            lo_k, hi_k = knee_count_bounds(inc, s, acl_threshold_n)
+            if lo_k is not None and (lo_k, hi_k) != (k, k):
+                label += f"\n({lo_k}-{hi_k} within\nthe mesh error)"
+            ax.text(0.98, 0.95, label, transform=ax.transAxes, ha="right", va="top", fontsize=8)
             ax.set_title(title, fontsize=10)
             ax.set_xlabel("Peak ACL force (N)")
             ax.set_ylabel("Landings")
         sns.despine(fig=fig)
     return finish(fig, caption_note, out)
+
+
+def knee_count_bounds(inc: pd.DataFrame, side: str, acl_threshold_n: float) -> tuple[int | None, int | None]:
+    """(low, high): how many of the included landings' knee ``side`` peaks exceed the threshold
+    when each peak may lie anywhere within its mesh error (``peak_error_<side>``, N): low counts
+    only the peaks above it by more than their error, high every peak within its error of it or
+    above. (None, None) without error estimates (refinement off); a peak without an estimate
+    counts as it is."""
+    col = f"peak_error_{side}"
+    if col not in inc or not np.isfinite(inc[col].to_numpy(float)).any():
+        return None, None
+    p = inc[f"peak_acl_{side}"].to_numpy(float)
+    e = np.nan_to_num(np.abs(inc[col].to_numpy(float)))
+    ok = np.isfinite(p)
+    return int((p[ok] - e[ok] > acl_threshold_n).sum()), int((p[ok] + e[ok] > acl_threshold_n).sum())
 
 
 # ----------------------------------------------------------------------------- Figure 3a/b
