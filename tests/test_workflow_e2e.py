@@ -108,6 +108,10 @@ def test_every_output_exists(study):
             assert (r / "animations" / f"{a}.gif.html").stat().st_size > (r / "animations" / f"{a}.gif").stat().st_size
             assert "SYNTHETIC" in (r / "animations" / f"{a}.gif.caption.txt").read_text()
         assert (r / "medoids.json").is_file()
+        # the decomposition's peaks with their mesh error (refinement is on in the tiny study)
+        dec = (r / "figures" / "fig_acl_decomposition.caption.txt").read_text()
+        assert re.search(r"OP_ref \(tracking\): (right|left) knee peak \d+ N ± \d+ \(mesh error\)", dec), dec
+        assert dec.count("medoid): ") == len(re.findall(r"medoid\): (right|left) knee peak \d+ N ± \d+ \(mesh error\)", dec))
         risk = json.loads((r / "risk.json").read_text())  # the tiny study: too few landings to fit
         assert risk["components"][0] == "eps_trunk" and risk["all"]["n"] >= 0 and risk["synthetic_recording"]
         assert "SYNTHETIC" in (r / "figures" / "fig_risk.caption.txt").read_text()

@@ -43,27 +43,33 @@ def run_fig_acl_decomposition(reference_h5, landings_h5, medoids_json, recording
     model = SkierModel.from_config(cfg["model_parameters"], cfg["model_overrides"])
     ref = load_reference(reference_h5)
     fr = ref.final  # the refined solve when OP_ref was refined
-    panels = [("OP_ref (tracking)", trajectory_terms(model, fr.t, fr.X), float(fr.analysis.touchdown))]
+    # each panel's mesh error of its peak per knee (N; None where the solve was not refined)
+    ref_err = {"r": float(ref.refinement.peak_error[0]), "l": float(ref.refinement.peak_error[1])} \
+        if ref.refinement is not None else None
+    panels = [("OP_ref (tracking)", trajectory_terms(model, fr.t, fr.X), float(fr.analysis.touchdown), ref_err)]
     if ref.base is not None:
         tb = ref.record.t[ref.k1:]
         an = ref.base_analysis(model)
-        panels.append(("OP_per(0) (unperturbed)", trajectory_terms(model, tb, ref.base.X), float(an.touchdown)))
+        panels.append(("OP_per(0) (unperturbed)", trajectory_terms(model, tb, ref.base.X), float(an.touchdown), None))
     med = read_json(medoids_json)
     table = read_landings(landings_h5).set_index("index")
     for group, m in med.items():
         if m.get("index") is None:
             continue
         tr = read_trajectory(landings_h5, int(m["index"]))
-        td = float(table.loc[int(m["index"]), "touchdown"])
+        row = table.loc[int(m["index"])]
+        err = {k: float(row[f"peak_error_{k}"]) for k in ("r", "l")} if "peak_error_r" in row else None
         panels.append((f"landing {int(m['index'])} ({group.replace('_', ' ')} medoid)",
-                       trajectory_terms(model, tr["t"], tr["X"]), td))
-    fig = fig_acl_decomposition(panels, float(acl_threshold_n), caption_note=note)
+                       trajectory_terms(model, tr["t"], tr["X"]), float(row["touchdown"]), err))
+    fig = fig_acl_decomposition([p[:3] for p in panels], float(acl_threshold_n), caption_note=note)
     lines = []
-    for title, s, td in panels:
+    for title, s, td, err in panels:
         side = dominant_knee(s, td)
         b = peak_breakdown(s, side, td)
         terms = ", ".join(f"{k.replace('_shear', '')} {b['contribution_' + k]:.0f}" for k in SHEAR_TERMS)
-        lines.append(f"{title}: {'right' if side == 'r' else 'left'} knee peak {b['acl']:.0f} N at "
+        e = err.get(side) if err else None
+        pm = f" ± {e:.0f} (mesh error)" if e is not None and e == e else " (no mesh-error estimate)"
+        lines.append(f"{title}: {'right' if side == 'r' else 'left'} knee peak {b['acl']:.0f} N{pm} at "
                      f"{1e3 * (b['time'] - td):.0f} ms after IGC, knee {b['knee_flexion']:.0f} deg, quadriceps "
                      f"{b['f_quad']:.0f} N; contributions (N): {terms}.")
     text = mark_synthetic(
