@@ -252,8 +252,12 @@ def test_resumed_results_equal_the_uninterrupted_run_bitwise(killed_and_resumed,
                                   read_landings(a / "landings.h5").drop(columns="wall_seconds"), check_exact=True)
     for name in ("classification.csv", "summary.json", "tables/table1.csv", "tables/table2.csv"):
         for v in ("base", "low_threshold"):
-            assert (tree / "results" / v / name).read_bytes() == (tiny_study / "results" / v / name).read_bytes(), \
-                (v, name)
+            got, want = (tree / "results" / v / name).read_bytes(), (tiny_study / "results" / v / name).read_bytes()
+            if name == "summary.json":  # equal but for its provenance, which says how it was made (other shards)
+                got, want = json.loads(got), json.loads(want)
+                pg, pw = got.pop("provenance"), want.pop("provenance")
+                assert pg["settings"] == pw["settings"] and pg["skiacl_version"] == pw["skiacl_version"]
+            assert got == want, (v, name)
 
 
 # ----------------------------------------------------------------------------- shard invariance

@@ -230,6 +230,9 @@ def test_slurm_results_equal_a_local_run(slurm_run, local_run, capsys):
     sa = json.loads((l_tree / "results/base/summary.json").read_text())
     sb = json.loads((s_tree / "results/base/summary.json").read_text())
     same_bits = sa.pop("landings_content_sha256") == sb.pop("landings_content_sha256")
+    pa, pb = sa.pop("provenance"), sb.pop("provenance")  # how each was made: its own time and source files
+    assert pb["settings"] == pa["settings"] and pb["sources"]["landings"]["provenance"]["config_hash"] == \
+        pa["sources"]["landings"]["provenance"]["config_hash"]
     assert sb == sa
     ra = json.loads((l_tree / "results/base/reference.json").read_text())
     rb = json.loads((s_tree / "results/base/reference.json").read_text())

@@ -7,6 +7,7 @@ rule risk_model:
     and likelihood-ratio tests, cross-validated AUC against boosted trees; map and curves."""
     input:
         classification="results/{variant}/classification.csv",
+        summary="results/{variant}/summary.json",
         recording="results/{variant}/recording.json",
     output:
         json="results/{variant}/risk.json",
@@ -45,6 +46,7 @@ rule compare_variants:
     peaks, each against the noise-floor variant's changes."""
     input:
         classifications=expand("results/{variant}/classification.csv", variant=list(VARIANTS)),
+        summaries=expand("results/{variant}/summary.json", variant=list(VARIANTS)),
         recording="results/base/recording.json",
     output:
         json="results/sweep/paired.json",

@@ -11,4 +11,5 @@ with job_environment(snakemake.log[0], snakemake.threads) as log:
     run_compare_variants(list(snakemake.input.classifications), p.variants, p.thresholds, snakemake.input.recording,
                          snakemake.output.json, snakemake.output.pdf, snakemake.output.caption,
                          noise_floor=p.noise_floor, confidence=p.confidence, dpi=p.dpi, log=log,
-                         out_csv=snakemake.output.table_csv, out_md=snakemake.output.table_md)
+                         out_csv=snakemake.output.table_csv, out_md=snakemake.output.table_md,
+                         summary_jsons=list(snakemake.input.summaries))

@@ -11,4 +11,5 @@ with job_environment(snakemake.log[0], snakemake.threads) as log:
                    snakemake.output.pdf, snakemake.output.caption, confidence=snakemake.params.confidence,
                    seed=snakemake.params.seed, settings=snakemake.params.settings,
                    dpi=snakemake.params.dpi, log=log,
-                   out_csv=snakemake.output.table_csv, out_md=snakemake.output.table_md)
+                   out_csv=snakemake.output.table_csv, out_md=snakemake.output.table_md,
+                   summary_json=snakemake.input.summary)

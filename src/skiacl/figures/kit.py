@@ -45,14 +45,18 @@ def note(fig: Figure, caption_note: str, fontsize: float = 6, color: str = "0.35
         fig.text(0.995, 0.005, caption_note, ha="right", va="bottom", fontsize=fontsize, color=color)
 
 
-def save_figure(fig: Figure, out: str | os.PathLike, dpi: int = 150) -> tuple[Path, Path]:
+def save_figure(fig: Figure, out: str | os.PathLike, dpi: int = 150, creator: str | None = None) -> tuple[Path, Path]:
     """Save ``fig`` as ``<out>.pdf`` (vector) and ``<out>.png`` (``dpi``); a ``.pdf``/``.png``
     suffix on ``out`` is replaced. Each file is written atomically (:func:`skiacl.fileio.atomic_path`).
-    The PDF carries no creation date, so identical figures give identical files."""
+    The PDF carries no creation date, so identical figures give identical files; ``creator`` (the
+    software and commit that drew it) goes into the PDF's Creator and the PNG's Software field."""
     out = Path(out)
     base = out.with_suffix("") if out.suffix.lower() in (".pdf", ".png") else out
     paths = []
-    for fmt, meta in (("pdf", {"CreationDate": None}), ("png", {})):
+    pdf_meta, png_meta = {"CreationDate": None}, {}
+    if creator:
+        pdf_meta["Creator"], png_meta["Software"] = creator, creator
+    for fmt, meta in (("pdf", pdf_meta), ("png", png_meta)):
         final = Path(f"{base}.{fmt}")
         with atomic_path(final) as tmp:
             fig.savefig(tmp, format=fmt, dpi=dpi, metadata=meta)

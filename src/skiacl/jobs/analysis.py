@@ -16,6 +16,7 @@ from ..study.medoid import medoid_summary
 from ..study.stats import exclusion_note, write_tables
 from ..study.store import content_hash, read_landings
 from .environment import Log, read_json, stamp, write_csv, write_json
+from .provenance import result_provenance
 
 __all__ = ["run_classify", "run_statistics", "run_medoids", "read_classification", "count_retried",
            "audit_fields", "landing_summary"]
@@ -48,7 +49,9 @@ def run_classify(landings_h5: str | os.PathLike, reference_json: str | os.PathLi
     injury-prone fraction with its Clopper-Pearson interval, converged / acceptable / failed /
     retried counts (retried: solved only after the homotopy fallback), every failed landing with
     its index, status, IPOPT return status and attempts (``failed_landings``), the reference's
-    status, and which variant's solves were analysed)."""
+    status, which variant's solves were analysed, and ``provenance``: the settings, versions and
+    commit of this job and the provenance of the landings and the reference,
+    :func:`skiacl.jobs.provenance.result_provenance`)."""
     df = read_landings(landings_h5)
     c = classify(df, acl_threshold_n)
     s = landing_summary(df, acl_threshold_n, confidence, log)
@@ -66,6 +69,9 @@ def run_classify(landings_h5: str | os.PathLike, reference_json: str | os.PathLi
               "reference_status": ref["status"], "reference_return_status": ref["return_status"],
               "synthetic_recording": bool(ref.get("synthetic_recording", False)),
               "landings_content_sha256": content_hash(landings_h5)})
+    s["provenance"] = result_provenance({"threshold": float(acl_threshold_n), "confidence": float(confidence),
+                                         "variant": variant, "landings_from_variant": solve_source or variant},
+                                        {"landings": landings_h5, "reference": reference_json})
     tab = c.drop(columns=[k for k in _TIMING_COLUMNS if k in c])
     write_csv(tab, out_csv)
     write_json(out_json, s)

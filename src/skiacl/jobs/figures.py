@@ -29,6 +29,7 @@ from ..study.posture import points_at_posture
 from ..study.store import read_landings, read_trajectory
 from .analysis import read_classification
 from .environment import Log, read_json, stamp
+from .provenance import figure_metadata
 
 __all__ = ["save_outputs", "finite", "run_fig_model", "run_fig_peak_histograms", "run_fig_posture_boxplots",
            "medoid_caption_numbers", "medoid_panels", "run_fig_medoid_stick_figures", "reference_acl_figure",
@@ -44,10 +45,10 @@ def figure_context(recording_json) -> tuple[bool, str]:
 
 def save_outputs(fig, out_pdf: str | os.PathLike, caption_txt: str | os.PathLike, text: str, dpi: int,
                  log: Log) -> None:
-    """Save a job's figure as ``out_pdf`` and the PNG beside it (:func:`skiacl.figures.kit.save_figure`, ``dpi``) and its
-    caption ``text`` as ``caption_txt``."""
+    """Save a job's figure as ``out_pdf`` and the PNG beside it (:func:`skiacl.figures.kit.save_figure`, ``dpi``; the
+    software version and git commit in their metadata) and its caption ``text`` as ``caption_txt``."""
     base = Path(out_pdf).with_suffix("")
-    pdf, png = save_figure(fig, base, dpi=int(dpi))
+    pdf, png = save_figure(fig, base, dpi=int(dpi), creator=figure_metadata()["creator"])
     write_text_atomic(caption_txt, text + "\n")
     log(f"wrote {pdf}, {png} and the caption {caption_txt}")
 

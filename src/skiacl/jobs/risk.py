@@ -15,6 +15,7 @@ from .analysis import read_classification
 from .environment import Log, stamp, write_json
 from .figures import figure_context, save_outputs
 from .progress import same_optimum_line
+from .provenance import result_provenance
 
 __all__ = ["run_risk_model", "run_compare_variants"]
 
@@ -26,15 +27,20 @@ def _synthetic_line(synthetic: bool) -> str:
 
 def run_risk_model(classification_csv, recording_json, out_json, out_pdf, caption_txt, *, confidence: float,
                    seed: int, settings: Mapping | None = None, dpi: int = 150, log: Log = stamp,
-                   out_csv=None, out_md=None) -> dict:
+                   out_csv=None, out_md=None, summary_json=None) -> dict:
     """Fit the risk model (:func:`skiacl.study.risk.risk_analysis`, cross-validation folds from
     ``seed``; ``settings``: the config's ``study.risk``) to one variant's classification; write
     risk.json, its figure with caption and, when given, the odds-ratio table (``out_csv``) and both
-    tables, fits and odds ratios, as Markdown (``out_md``)."""
+    tables, fits and odds ratios, as Markdown (``out_md``). risk.json's ``provenance`` names the
+    classification and, given, the variant's ``summary_json`` (whose provenance goes back to the
+    solves)."""
     df = read_classification(classification_csv)
     synthetic, note = figure_context(recording_json)
     risk = risk_analysis(df, confidence=float(confidence), seed=int(seed), settings=settings)
     risk["synthetic_recording"] = synthetic
+    src = {"classification": classification_csv, **({"summary": summary_json} if summary_json is not None else {})}
+    risk["provenance"] = result_provenance({"confidence": float(confidence), "seed": int(seed),
+                                            "settings": risk["settings"]}, src)
     write_json(out_json, risk)
     fits, ors = risk_tables(risk)
     if out_csv is not None:
@@ -64,10 +70,11 @@ def run_risk_model(classification_csv, recording_json, out_json, out_pdf, captio
 def run_compare_variants(classification_csvs: Sequence[str | os.PathLike], variants: Sequence[str],
                          thresholds: Mapping[str, float], recording_json, out_json, out_pdf, caption_txt, *,
                          noise_floor: str | None, confidence: float, dpi: int = 150, log: Log = stamp,
-                         out_csv=None, out_md=None) -> dict:
+                         out_csv=None, out_md=None, summary_jsons: Sequence[str | os.PathLike] | None = None) -> dict:
     """Compare every sweep variant with base, landing by landing
     (:func:`skiacl.study.paired.compare_variants`); write paired.json, its figure and, when given,
-    its summary table (:func:`skiacl.study.paired.paired_summary`) as CSV and Markdown."""
+    its summary table (:func:`skiacl.study.paired.paired_summary`) as CSV and Markdown.
+    paired.json's ``provenance`` names every classification and, given, every variant's summary.json."""
     if list(variants)[:1] != ["base"] or len(variants) != len(classification_csvs):
         raise ValueError("run_compare_variants: one classification per variant, base first")
     tables = {v: read_classification(p) for v, p in zip(variants, classification_csvs)}
@@ -75,6 +82,10 @@ def run_compare_variants(classification_csvs: Sequence[str | os.PathLike], varia
     syn, note = figure_context(recording_json)
     out.update({"threshold_base": float(thresholds["base"]), "thresholds": {k: float(v) for k, v in thresholds.items()},
                 "synthetic_recording": syn})
+    src = {f"classification_{v}": p for v, p in zip(variants, classification_csvs)}
+    src.update({f"summary_{v}": p for v, p in zip(variants, summary_jsons or [])})
+    out["provenance"] = result_provenance({"confidence": float(confidence), "noise_floor": noise_floor,
+                                           "thresholds": out["thresholds"]}, src)
     write_json(out_json, out)
     tab = paired_summary(out)
     if out_csv is not None:
