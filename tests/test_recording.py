@@ -183,6 +183,26 @@ def test_shipped_file_matches_generator(landing):
     assert rec.meta == json.loads(json.dumps(meta))
 
 
+def test_shipped_symmetric_recording_is_the_default_without_its_leg_offsets(landing, params):
+    """data/recordings/synthetic_landing_symmetric.csv (config/sweep_symmetry.yaml) is the
+    generator's output with asymmetry_deg 0 and the default seed (regenerate:
+    python -m skiacl.data.synthetic --out data/recordings/synthetic_landing_symmetric.csv --asymmetry-deg 0).
+    It differs from the default recording only in the legs' angles and the hip height the legs
+    set (the trunk, the hip's path along the slope, the noise draws are the same), and without
+    noise its two legs are the same to rounding."""
+    frame, meta = generate_synthetic_landing(asymmetry_deg=0.0, params=params)
+    rec = load_recording(SHIPPED.with_name("synthetic_landing_symmetric.csv"))
+    np.testing.assert_allclose(rec.to_frame().to_numpy(), frame[list(COLUMNS)].to_numpy(), rtol=1e-8, atol=1e-12)
+    assert rec.meta == json.loads(json.dumps(meta)) and rec.meta["parameters"]["asymmetry_deg"] == 0.0
+    default = landing[0]
+    for c in ("time", "trunk", "hip_x"):
+        np.testing.assert_array_equal(frame[c].to_numpy(), default[c].to_numpy())
+    assert np.max(np.abs(frame["hip_y"] - default["hip_y"])) < 0.01  # the legs' offsets move it by mm
+    clean, _ = generate_synthetic_landing(asymmetry_deg=0.0, noise_deg=0.0, noise_m=0.0, params=params)
+    for j in ("hip", "knee", "ankle"):
+        np.testing.assert_allclose(clean[f"{j}_r"].to_numpy(), clean[f"{j}_l"].to_numpy(), atol=1e-9)
+
+
 def test_cli_writes_both_files(tmp_path):
     out = tmp_path / "sub" / "landing.csv"
     assert synthetic_main(["--out", str(out), "--seed", "7"]) == 0

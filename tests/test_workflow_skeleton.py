@@ -73,3 +73,29 @@ def test_every_report_caption_says_synthetic_while_the_recording_is():
     for name in sorted(captions_used):
         text = (REPO_ROOT / "workflow" / "report" / name).read_text()
         assert text.startswith(banner), f"workflow/report/{name} does not open with the SYNTHETIC banner"
+
+
+def test_a_sweep_variant_on_another_recording_solves_its_own_reference(tree):
+    """config/sweep_symmetry.yaml: its symmetric_recording variant tracks its own recording, so the
+    plan has two references (base's, shared by the noise floor, and the variant's) and three
+    recording jobs; base's and the noise floor's solve hashes are config/sweep_demo.yaml's (so a
+    finished demonstration's solves are reused). A variant whose recording does not exist stops the
+    workflow at parse time, naming the file."""
+    import re
+    from skiacl.config import load_workflow_config
+    from skiacl.variants import all_solve_sources, variant_configs
+    r = snakemake(tree, "-n", "--cores", "1", "--configfile", "config/sweep_symmetry.yaml")
+    assert r.returncode == 0, r.stderr[-2000:]
+    counts = dict(re.findall(r"^(\w+)\s+(\d+)$", r.stdout + r.stderr, re.M))
+    assert counts["reference"] == "2" and counts["recording"] == "3"
+    sym = all_solve_sources(variant_configs(load_workflow_config([REPO_ROOT / "config/sweep_symmetry.yaml"])))
+    demo = all_solve_sources(variant_configs(load_workflow_config([REPO_ROOT / "config/sweep_demo.yaml"])))
+    assert sym["symmetric_recording"]["reference"] == "symmetric_recording"
+    assert sym["symmetric_recording"]["reference_hash"] != sym["base"]["reference_hash"]
+    for v in ("base", "noise_floor"):
+        assert sym[v]["shard_hash"] == demo[v]["shard_hash"]
+    bad = yaml.safe_load((tree / "config/sweep_symmetry.yaml").read_text())
+    bad["sweep"]["symmetric_recording"]["recording"]["path"] = "data/recordings/no_such_landing.csv"
+    (tree / "config/bad.yaml").write_text(yaml.safe_dump(bad))
+    r = snakemake(tree, "-n", "--cores", "1", "--configfile", "config/bad.yaml")
+    assert r.returncode != 0 and "no_such_landing.csv" in r.stdout + r.stderr

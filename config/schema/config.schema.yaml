@@ -644,6 +644,12 @@ properties:
         ocp:
           description: keys of the ocp section (partial), merged over the base ocp
           type: object
+        recording:
+          description: >-
+            keys of the recording section (partial), merged over the base recording: a variant on
+            another recording (its own OP_ref and OP_per solves; its landing i keeps base's
+            perturbation, so the comparison with base stays paired)
+          type: object
         noise_floor:
           description: >-
             true for a variant that differs from base only in a solver option that must not change

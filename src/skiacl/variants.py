@@ -29,7 +29,7 @@ Log = Callable[[str], None]
 def variant_configs(config: Mapping) -> dict[str, dict]:
     """The study variants of a validated, default-filled config: ``{"base": base, name: ...}``
     in the sweep's order. Each variant is the config without ``sweep`` and with the variant's
-    ``model_overrides``, ``study`` and ``ocp`` deep-merged in; it carries its ``description``
+    ``model_overrides``, ``study``, ``ocp`` and ``recording`` deep-merged in; it carries its ``description``
     under ``variant_description`` (not part of any result's config)."""
     base = {k: copy.deepcopy(v) for k, v in config.items() if k != "sweep"}
     out = {"base": dict(base, variant_description="the base study")}

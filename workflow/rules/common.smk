@@ -49,7 +49,8 @@ variants.check_recordings(VARIANTS)
 
 # Report captions say SYNTHETIC when the recording's side-car says so (the recording rule
 # validates the recording itself; this only reads the flag).
-SYNTHETIC = variants.recording_is_synthetic(config["recording"]["path"])
+# the captions say SYNTHETIC when any variant's recording is (a sweep variant may use another recording)
+SYNTHETIC = any(variants.recording_is_synthetic(v["recording"]["path"]) for v in VARIANTS.values())
 
 SWEEP = [name for name in VARIANTS if name != "base"]
 # The sweep variant that differs from base only in a solver option that must not change the answer

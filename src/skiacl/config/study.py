@@ -22,7 +22,7 @@ __all__ = ["IPOPT_SETS", "VARIANT_KEYS", "study_value_problems", "cross_key_prob
            "load_study_config", "validate_config_files", "load_workflow_config"]
 
 #: The sections a sweep variant may set, deep-merged over the base config's.
-VARIANT_KEYS = ("model_overrides", "study", "ocp")
+VARIANT_KEYS = ("model_overrides", "study", "ocp", "recording")
 
 #: The ocp keys that hold IPOPT option sets (extra_starts: a list of them).
 IPOPT_SETS = ("ipopt", "ipopt_per", "ipopt_warm")

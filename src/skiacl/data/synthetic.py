@@ -404,12 +404,14 @@ def main(argv=None) -> int:
                     help="plateau of the hip's normal deceleration, in g (estimate)")
     ap.add_argument("--end-knee", type=float, default=END_KNEE,
                     help="knee flexion (deg) of the balanced end posture")
+    ap.add_argument("--asymmetry-deg", type=float, default=2.0,
+                    help="half-width (deg) of the legs' seeded knee and ankle offsets; 0: both legs alike")
     args = ap.parse_args(argv)
     frame, meta = generate_synthetic_landing(
         args.seed, rate_hz=args.rate_hz, landing_height=args.landing_height, speed=args.speed,
         t_before=args.t_before, t_after=args.t_after, noise_deg=args.noise_deg,
         noise_m=args.noise_m, absorption_time=args.absorption_time,
-        peak_decel_g=args.peak_decel_g, end_knee=args.end_knee)
+        peak_decel_g=args.peak_decel_g, end_knee=args.end_knee, asymmetry_deg=args.asymmetry_deg)
     csv_path, json_path = write_recording(frame, meta, args.out)
     print(f"wrote {csv_path} and {json_path} (SYNTHETIC)")
     return 0
