@@ -407,3 +407,31 @@ def test_the_risk_figure_draws_the_fit_without_the_uncertain_landings():
     none = risk_analysis(df.assign(numerically_uncertain=False), seed=2)
     trunk = next(a for a in fig_risk(df, none, caption_note="").axes if a.get_title().startswith("trunk"))
     assert not [ln for ln in trunk.get_lines() if ln.get_linestyle() == "--"]
+
+
+def test_a_singular_hessian_is_a_failed_fit_not_a_crash(monkeypatch):
+    """statsmodels raises LinAlgError when the Hessian of a (nearly) separated sample is singular;
+    whether it is depends on the data's last bits (seen on 38 demonstration landings in memory, not
+    after a CSV round trip), so the risk model must not crash on it: a singular full fit is a
+    maximum-likelihood fit that did not converge (Firth's is reported), a singular reduced fit
+    leaves that component's LR test None. Forced here by making statsmodels raise."""
+    import statsmodels.discrete.discrete_model as dm
+    z, y = simulate(300, 8)
+    df = pd.DataFrame(z * 9.0, columns=list(COMPONENTS))
+    df["index"], df["included"], df["injury_prone"] = np.arange(300), True, y
+    orig = dm.Logit.fit
+
+    def singular_when(ncols):
+        def fit(self, *a, **k):
+            if self.exog.shape[1] == ncols:
+                raise np.linalg.LinAlgError("Singular matrix")
+            return orig(self, *a, **k)
+        return fit
+
+    monkeypatch.setattr(dm.Logit, "fit", singular_when(8))  # the full model (intercept + 7)
+    out = risk_analysis(df, seed=1)["all"]
+    assert out["status"] == "fitted" and out["estimator"].startswith("Firth (the maximum-likelihood fit did not")
+    assert out["maximum_likelihood"]["status"].startswith("not converged: did not converge")
+    monkeypatch.setattr(dm.Logit, "fit", singular_when(7))  # every reduced model
+    fit, rows = fit_logistic(y.astype(float), z, COMPONENTS)
+    assert fit.converged and all(r["lr_pvalue"] is None and r["odds_ratio"] is not None for r in rows)

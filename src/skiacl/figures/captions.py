@@ -229,8 +229,10 @@ def risk_caption(risk: Mapping, synthetic: bool) -> str:
                         for c in blk["most_influential"] for r in blk["components"] if r["name"] == c)
         text += f" {blk['n']} landings, {blk['n_injury_prone']} injury prone; strongest: {top}."
         if str(blk.get("estimator", "")).startswith("Firth"):
-            text += (" The classes are separated by a combination of the components, so no maximum-likelihood "
-                     "estimate exists: the fit shown is Firth's penalised likelihood, with profile-likelihood "
+            why = ("The classes are separated by a combination of the components, so no maximum-likelihood "
+                   "estimate exists" if (blk.get("separation") or {}).get("separated") else
+                   "The maximum-likelihood fit did not converge")
+            text += (f" {why}: the fit shown is Firth's penalised likelihood, with profile-likelihood "
                      "intervals and penalised likelihood-ratio tests.")
         cv = blk.get("cv") or {}
         if cv.get("logistic_auc") is not None:

@@ -142,7 +142,8 @@ def risk_line(r: Mapping) -> str:
     head = f"{r['n']} landings, {r['n_injury_prone']} injury prone"
     if "components" not in r:
         return f"{head}: {r['status']}"
-    est = "Firth (separated)" if r["separation"]["separated"] else r["estimator"]
+    est = "Firth (separated)" if r["separation"]["separated"] else \
+        ("Firth (no maximum-likelihood fit)" if r["estimator"].startswith("Firth") else r["estimator"])
     p = lambda v: "n/a" if v is None else f"{v:.2g}"  # noqa: E731
     rows = sorted(r["components"], key=lambda c: (c["lr_pvalue"] is None, c["lr_pvalue"] or 0.0))
     ors = ", ".join(f"{c['name'][4:]} {c['odds_ratio']:.3g} ({c['or_ci_low']:.3g}-{c['or_ci_high']:.3g}, p {p(c['lr_pvalue'])})"

@@ -83,12 +83,18 @@ class LogisticFit:
 
 
 def _logit(y: np.ndarray, z: np.ndarray, maxiter: int):
+    """statsmodels' Logit fitted by Newton's method, or None when its Hessian is singular (a
+    separated or nearly separated sample, where the probabilities saturate: whether the matrix is
+    numerically singular then depends on the last bits of the data, seen on 38 of the
+    demonstration's landings in memory but not after a CSV round trip)."""
     import statsmodels.api as sm
     X = sm.add_constant(np.asarray(z, float), has_constant="add")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # convergence / separation warnings: recorded in `converged`
-        res = sm.Logit(np.asarray(y, float), X).fit(disp=0, maxiter=maxiter, method="newton")
-    return res
+        try:
+            return sm.Logit(np.asarray(y, float), X).fit(disp=0, maxiter=maxiter, method="newton")
+        except np.linalg.LinAlgError:
+            return None
 
 
 def _num(v: float) -> float | None:
@@ -101,18 +107,24 @@ def fit_logistic(y: np.ndarray, z: np.ndarray, names: Sequence[str], confidence:
                  maxiter: int = RISK_DEFAULTS["newton_maxiter"]) -> tuple[LogisticFit, list]:
     """Fit logit P(y) = b0 + z b (at most ``maxiter`` Newton iterations). Returns the fit and, per
     component, a dict: name, coef (per SD), se, odds_ratio, or_ci_low, or_ci_high (Wald,
-    ``confidence``), lr_chi2 and lr_pvalue (the model without the component, chi-square 1 df)."""
+    ``confidence``), lr_chi2 and lr_pvalue (the model without the component, chi-square 1 df;
+    None where that fit's Hessian is singular). A singular Hessian of the full fit gives a fit
+    that did not converge, with every number None."""
     from scipy import stats
     y, z = np.asarray(y, float), np.asarray(z, float)
     res = _logit(y, z, maxiter)
-    conv = bool(res.mle_retvals.get("converged", False))
-    fit = LogisticFit(names, res.params, res.cov_params(), res.llf, y.size, conv)
+    k = z.shape[1] + 1
+    if res is None:  # singular Hessian: no maximum-likelihood fit (not converged, every number None)
+        fit = LogisticFit(names, np.full(k, np.nan), np.full((k, k), np.nan), float("nan"), y.size, False)
+    else:
+        fit = LogisticFit(names, res.params, res.cov_params(), res.llf, y.size,
+                          bool(res.mle_retvals.get("converged", False)))
     q = stats.norm.ppf(0.5 + confidence / 2)
     se = np.sqrt(np.diag(fit.cov))
     rows = []
     for j, name in enumerate(names):
-        reduced = _logit(y, np.delete(z, j, axis=1), maxiter)
-        chi2 = max(0.0, 2.0 * (fit.llf - reduced.llf))
+        reduced = _logit(y, np.delete(z, j, axis=1), maxiter) if res is not None else None
+        chi2 = max(0.0, 2.0 * (fit.llf - reduced.llf)) if reduced is not None else float("nan")
         b, s = fit.params[j + 1], se[j + 1]
         with np.errstate(over="ignore", invalid="ignore"):
             rows.append({"name": name, "coef": _num(b), "se": _num(s), "odds_ratio": _num(np.exp(b)),
@@ -244,14 +256,17 @@ def _one_fit(df: pd.DataFrame, confidence: float, seed: int, settings: Mapping) 
     for r, s in zip(rows + frows, list(sd) * 2):
         r["sd_deg"] = float(s)
     out["firth"] = _block(ffit, frows) if ffit.converged else {"status": "not converged"}
-    mle = fit.converged and not out["separation"]["separated"]
+    sep = out["separation"]["separated"]
+    mle = fit.converged and not sep
+    why = ("the classes are separated: no maximum-likelihood estimate exists" if sep else
+           f"the maximum-likelihood fit did not converge in {maxiter} Newton iterations or its Hessian is singular")
     out["maximum_likelihood"] = _block(fit, rows) if mle else \
-        {"status": "does not exist: the classes are separated by a combination of the components"}
+        {"status": ("does not exist: the classes are separated by a combination of the components" if sep else
+                    f"not converged: {why[len('the maximum-likelihood fit '):]}")}
     if mle:
         out.update({"status": "fitted", "estimator": "maximum likelihood", **_block(fit, rows)})
     elif ffit.converged:
-        out.update({"status": "fitted", "estimator": "Firth (the classes are separated: no maximum-likelihood "
-                                                     "estimate exists)", **_block(ffit, frows)})
+        out.update({"status": "fitted", "estimator": f"Firth ({why})", **_block(ffit, frows)})
     else:
         out["status"] = ("not estimable: neither the maximum-likelihood nor the Firth fit converges within "
                          f"{maxiter} Newton iterations")
