@@ -78,10 +78,8 @@ def fig_risk(classification: pd.DataFrame, risk: Mapping, *, caption_note: str, 
             if fit_wo is not None:  # its own standardisation: z = eps / its SD
                 a.plot(x, partial_dependence(fit_wo, k, x / sd_wo[c], float(risk["confidence"]))[0], color="k",
                        lw=0.8, ls="--", label=f"without the {risk['n_uncertain']} numerically uncertain")
-                if k == 0:
-                    a.legend(fontsize=5, frameon=False, loc="upper left")
             row = blk["components"][k]
-            a.set_title(f"{component_label(c)}: OR {format_or_na(row['odds_ratio'])}/SD, "
+            a.set_title(f"{component_label(c)}\nOR {format_or_na(row['odds_ratio'])}/SD, "
                         f"p {format_or_na(row['lr_pvalue'], '.2g')}", fontsize=7)
             a.set_ylim(0, 1)
             a.set_xlabel("ε (deg)", fontsize=7)
@@ -93,7 +91,11 @@ def fig_risk(classification: pd.DataFrame, risk: Mapping, *, caption_note: str, 
         if cv.get("logistic_auc") is not None:
             a.text(0.0, 0.6, f"cross-validated AUC ({cv['folds']} folds)\nlogistic {cv['logistic_auc']:.2f}\n"
                    f"boosted trees {'n/a' if cv.get('boosting_auc') is None else format(cv['boosting_auc'], '.2f')}",
-                   fontsize=7, va="center")
+                   fontsize=7, va="center", transform=a.transAxes)
+        if fit_wo is not None:  # the dashed curves' key, off the data
+            a.plot([0.0, 0.12], [0.2, 0.2], color="k", lw=0.8, ls="--", transform=a.transAxes)
+            a.text(0.15, 0.2, f"without the {risk['n_uncertain']}\nnumerically uncertain", fontsize=6, va="center",
+                   transform=a.transAxes)
     return finish(fig, caption_note, out)
 
 
