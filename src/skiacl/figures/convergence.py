@@ -31,7 +31,7 @@ def fig_convergence(table: pd.DataFrame, *, caption_note: str, confidence: float
             ax.fill_between(x[ok], nlo[ok], nhi[ok], color="k", alpha=0.25, lw=0, step="post",
                             label="numerical bounds (class could flip)")
         ax.plot(x[ok], f[ok], color=RIGHT, lw=1.5, label="injury-prone fraction")
-        ax.set_xlabel("Landings included (seeded order)")
+        ax.set_xlabel("First m landings (seeded order, failed ones counted)")
         ax.set_ylabel("Injury-prone landings (%)")
         ax.set_ylim(0, 100)
         ax.set_xlim(1, max(float(x.max()) if len(x) else 1.0, 2.0))

@@ -226,7 +226,7 @@ def run_fig_reference_acl(reference_h5, reference_json, recording_json, out_pdf,
 def run_fig_convergence(classification_csv, recording_json, out_pdf, caption_txt, *, confidence: float = 0.95,
                         summary_json=None, dpi: int = 150, log: Log = stamp) -> None:
     """Monte Carlo convergence: the running injury-prone fraction with its Clopper-Pearson interval
-    against the number of landings included, in the seeded order (``skiacl.study.convergence``),
+    against m, the first m landings in the seeded order (``skiacl.study.convergence``),
     and, given the classify job's ``summary_json``, its running numerical bounds (the landings of
     its ``numerically_uncertain_indices``)."""
     synthetic, note = figure_context(recording_json)
