@@ -1,5 +1,5 @@
-"""Monte Carlo convergence figure: the running injury-prone fraction and its interval against the
-number of landings included (the table: :func:`skiacl.study.convergence.running_fraction`; the
+"""Monte Carlo convergence figure: the running injury-prone fraction, its interval and its numerical
+bounds against m, the first m landings in the seeded order (the table: :func:`skiacl.study.convergence.running_fraction`; the
 caption: :func:`skiacl.figures.captions.convergence_caption`)."""
 from __future__ import annotations
 
