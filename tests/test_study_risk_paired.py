@@ -368,11 +368,13 @@ def test_each_peak_difference_carries_the_sum_of_both_mesh_error_bars():
     from skiacl.study.paired import compare_variants
     base = pd.DataFrame({"index": range(4), "included": [True] * 4, "injury_prone": [True, False, False, False],
                          "peak_acl_max": [2500.0, 1500.0, 1900.0, 500.0], "peak_acl_error": [30.0, 10.0, np.nan, 4.0]})
-    var = base.assign(peak_acl_max=[2400.0, 1600.0, 2100.0, 520.0], peak_acl_error=[20.0, -5.0, 7.0, 6.0],
+    var = base.assign(peak_acl_max=[2400.0, 1600.0, 2100.0, 505.0], peak_acl_error=[20.0, -5.0, 7.0, 6.0],
                       injury_prone=[True, False, True, False])
     r = compare_pair(base, var)
     assert r["peak_difference_error_per_landing"] == {0: 50.0, 1: 15.0, 2: None, 3: 10.0}
     assert r["median_peak_difference_error"] == 15.0
+    # |d| = 100, 100, 200, 5 against 50, 15, none, 10: two beyond their bar, of the three with one
+    assert (r["n_beyond_numerical_error"], r["n_with_numerical_error"]) == (2, 3)
     assert "peak_difference_error_per_landing" not in compare_pair(base.drop(columns="peak_acl_error"), var)
     out = compare_variants({"base": base, "var": var})
     out.update(threshold_base=2000.0)

@@ -186,6 +186,9 @@ def progress_lines(p: Mapping) -> list[str]:
                     f"peak shift (Hodges-Lehmann) {hl}")
             if "above_noise_floor" in r:
                 line += f"; above the noise floor: {r['above_noise_floor']} (p {r['noise_abs_change_pvalue']:.3g})"
+            if r.get("n_with_numerical_error"):
+                line += (f"; beyond its numerical error on {r['n_beyond_numerical_error']} of "
+                         f"{r['n_with_numerical_error']} (median error {r['median_peak_difference_error']:.0f} N)")
             lines.append(line)
             if "same_optimum" in r:
                 lines.append("    " + same_optimum_line(r["same_optimum"]))

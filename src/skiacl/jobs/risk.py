@@ -100,7 +100,10 @@ def run_compare_variants(classification_csvs: Sequence[str | os.PathLike], varia
             f"difference {r['fraction_difference']:+.3f} ({r['fraction_difference_ci_low']:+.3f} to "
             f"{r['fraction_difference_ci_high']:+.3f}); peak shift HL {pd_.get('hl_shift')} N "
             f"({pd_.get('hl_ci_low')} to {pd_.get('hl_ci_high')}), Wilcoxon p {pd_.get('pvalue')}"
-            + (f"; above the noise floor: {r['above_noise_floor']}" if "above_noise_floor" in r else ""))
+            + (f"; above the noise floor: {r['above_noise_floor']}" if "above_noise_floor" in r else "")
+            + (f"; changed by more than its numerical error on {r['n_beyond_numerical_error']} of "
+               f"{r['n_with_numerical_error']} landings (median error {r['median_peak_difference_error']:.0f} N)"
+               if r.get("n_with_numerical_error") else ""))
         if "same_optimum" in r:
             log(f"{v} (the noise floor): {same_optimum_line(r['same_optimum'])}")
     fig = fig_paired(out, tables["base"], caption_note=note)

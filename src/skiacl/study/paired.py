@@ -29,7 +29,8 @@ comparison is therefore paired, landing by landing, over the landings included i
 * **each difference's numerical error:** where both tables carry ``peak_acl_error`` (the mesh
   error bar of each landing's deciding peak, refinement on), the error of d is bounded by the sum
   of the two (each run refines on its own mesh, so the errors need not cancel); its per-landing
-  value and median are given beside the differences (the sampling interval is the HL one).
+  value and median are given beside the differences (the sampling interval is the HL one), and
+  how many landings changed by more than their own error bar.
 """
 from __future__ import annotations
 
@@ -142,9 +143,12 @@ def compare_pair(base: pd.DataFrame, variant: pd.DataFrame, *, confidence: float
     out_err = {}
     if err:  # the error of d: the sum of both mesh error bars (NaN where either has none)
         e = np.abs(both["peak_acl_error_base"].to_numpy(float)) + np.abs(both["peak_acl_error_variant"].to_numpy(float))
+        ok = np.isfinite(e)
         out_err = {"peak_difference_error_per_landing": {int(i): (float(v) if np.isfinite(v) else None)
                                                          for i, v in zip(idx, e)},
-                   "median_peak_difference_error": float(np.nanmedian(e)) if np.isfinite(e).any() else None}
+                   "median_peak_difference_error": float(np.nanmedian(e)) if ok.any() else None,
+                   # landings whose change is larger than its own numerical error bar, of those with one
+                   "n_beyond_numerical_error": int((np.abs(delta[ok]) > e[ok]).sum()), "n_with_numerical_error": int(ok.sum())}
     return {**out_err, "n_paired": int(len(both)), "n_only_base_included": int((m["included_base"] & ~m["included_variant"]).sum()),
             "n_only_variant_included": int((~m["included_base"] & m["included_variant"]).sum()),
             "table": {"both": a, "base_only": b, "variant_only": c, "neither": d},
@@ -250,6 +254,8 @@ def paired_summary(paired: dict) -> pd.DataFrame:
                "hl_shift_n": num(pdiff.get("hl_shift")), "hl_ci_low_n": num(pdiff.get("hl_ci_low")),
                "hl_ci_high_n": num(pdiff.get("hl_ci_high")), "wilcoxon_p": num(pdiff.get("pvalue")),
                "median_difference_error_n": num(r.get("median_peak_difference_error")),
+               "beyond_numerical_error": (f"{r['n_beyond_numerical_error']} of {r['n_with_numerical_error']}"
+                                          if "n_beyond_numerical_error" in r else ""),
                "above_noise_floor": ("(the noise floor)" if name == paired.get("noise_floor_variant") else
                                      str(r["above_noise_floor"]).lower() if "above_noise_floor" in r else ""),
                "noise_floor_p": num(r.get("noise_abs_change_pvalue")), "same_optimum": "",
