@@ -29,6 +29,18 @@ def simulate(n: int, seed: int, interaction: bool = False):
     return z, y
 
 
+@pytest.fixture(scope="module")
+def uncertain_study():
+    """400 simulated landings (logit -1 + z BETA, SDs of the paper's ε) with every tenth one
+    numerically uncertain, and their risk model (seed 2): fitted once for the tests that read it."""
+    z, y = simulate(400, 6)
+    sd = np.array([9.2, 9.4, 8.7, 5.2, 9.4, 8.7, 5.2])
+    df = pd.DataFrame(z * sd, columns=list(COMPONENTS))
+    df["index"], df["included"], df["injury_prone"] = np.arange(400), True, y
+    df["numerically_uncertain"] = np.arange(400) % 10 == 0
+    return df, risk_analysis(df, seed=2)
+
+
 # ----------------------------------------------------------------------------- risk model
 def test_logistic_fit_recovers_known_coefficients_within_their_intervals():
     """Data from logit P = -1 + z BETA (n = 3000): each true coefficient lies in its 99 % Wald
@@ -302,17 +314,12 @@ def test_same_optimum_tells_one_optimum_from_another_by_j2():
 
 
 # ----------------------------------------------------------------------------- the tables
-def test_risk_tables_carry_risk_json_numbers_and_the_per_degree_odds_ratio():
+def test_risk_tables_carry_risk_json_numbers_and_the_per_degree_odds_ratio(uncertain_study):
     """The tables written beside risk.json hold its numbers unchanged: both fits per component, the
     per-degree odds ratio is OR^(1/SD) (a 1-deg change: exp(coef / SD)), and a separated sample
     (no maximum-likelihood estimate) leaves the ml columns empty (NaN), not zero."""
     from skiacl.study.risk import risk_tables
-    z, y = simulate(400, 6)
-    sd = np.array([9.2, 9.4, 8.7, 5.2, 9.4, 8.7, 5.2])
-    df = pd.DataFrame(z * sd, columns=list(COMPONENTS))
-    df["index"], df["included"], df["injury_prone"] = np.arange(400), True, y
-    df["numerically_uncertain"] = np.arange(400) % 10 == 0
-    risk = risk_analysis(df, seed=2)
+    df, risk = uncertain_study
     fits, ors = risk_tables(risk)
     assert fits["landings"].tolist() == ["all", "without_uncertain"] and fits["n"].tolist() == [400, 360]
     assert fits.loc[0, "auc_logistic"] == risk["all"]["cv"]["logistic_auc"]
@@ -384,18 +391,13 @@ def test_each_peak_difference_carries_the_sum_of_both_mesh_error_bars():
     assert "median var 15 N" in paired_caption(out, True)
 
 
-def test_the_risk_figure_draws_the_fit_without_the_uncertain_landings():
+def test_the_risk_figure_draws_the_fit_without_the_uncertain_landings(uncertain_study):
     """Both uncertainties in fig_risk: the band of each curve is the sampling interval, the dashed
     line the same model fitted without the numerically uncertain landings, evaluated at the same
     ε in degrees (each fit standardised by its own SDs)."""
     from skiacl.figures.captions import risk_caption
     from skiacl.figures.risk import fig_risk, fit_from_json
-    z, y = simulate(400, 6)
-    sd = np.array([9.2, 9.4, 8.7, 5.2, 9.4, 8.7, 5.2])
-    df = pd.DataFrame(z * sd, columns=list(COMPONENTS))
-    df["index"], df["included"], df["injury_prone"] = np.arange(400), True, y
-    df["numerically_uncertain"] = np.arange(400) % 10 == 0
-    risk = risk_analysis(df, seed=2)
+    df, risk = uncertain_study
     fig = fig_risk(df, risk, caption_note="SYNTHETIC")
     trunk = next(a for a in fig.axes if a.get_title().startswith("trunk"))
     dashed = [ln for ln in trunk.get_lines() if ln.get_linestyle() == "--"]
