@@ -1,0 +1,103 @@
+"""Optima that the mesh cannot tell apart: for every certified landing, the converged solutions of
+its starts (the branch, the reference start, the adaptive barrier; from the landings' attempts)
+whose J2 lies within the tolerance of the lowest, and how far their deciding peaks spread and
+whether their classes differ. No solve: it reads the certified shards of a running or finished
+study or sweep.
+
+    python bench/optimum_spread.py --results results [--variants base stiff_boot ...]
+                                   [--threshold 2000] [--out bench/results/optimum_spread.json]
+
+The tolerance is certification's own (``skiacl.ocp.multistart.SAME_J2``, relative) plus twice
+the reported solution's mesh error of J2 (``objective_error``: its change between the last two
+mesh levels), which stands in for each start's own: the attempts store every start's peak error
+bars but not its J2 error. Two optima within it cannot be ordered on this discretisation, so the
+spread of their peaks is numerical uncertainty that the peak's mesh error bar does not hold, and
+a class that differs between them is a tie that certification's rule (J2 within SAME_J2 alone)
+does not see.
+"""
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from benchio import save_json  # noqa: E402
+
+from skiacl.ocp.multistart import SAME_J2  # noqa: E402
+from skiacl.ocp.records import OK_STATUS  # noqa: E402
+from skiacl.study.certify import parse_certify  # noqa: E402
+from skiacl.study.classify import classify  # noqa: E402
+from skiacl.study.store import read_landings  # noqa: E402
+
+
+def certified_landings(results: Path, variant: str, threshold: float) -> pd.DataFrame:
+    """The classified landings of the certified shards of ``variant`` found so far."""
+    files = sorted(p for p in (results / variant / "certified").glob("shard_*.h5") if re.fullmatch(r"shard_\d+\.h5", p.name))
+    if not files:
+        raise SystemExit(f"{results / variant / 'certified'}: no certified shard")
+    return classify(pd.concat([read_landings(p) for p in files], ignore_index=True), threshold)
+
+
+def spread(df: pd.DataFrame, threshold: float) -> pd.DataFrame:
+    """One row per certified, included landing with at least two converged solutions: how many
+    lie within the tolerance (module docstring) of the lowest J2, the range of their deciding
+    peaks (N), whether their classes differ, and whether the landing is flagged numerically
+    uncertain already."""
+    rows = []
+    for _, r in df[df["certified"].astype(bool) & df["included"].astype(bool)].iterrows():
+        sols = [s for s in parse_certify(r["attempts"])[0].values() if s["status"] in OK_STATUS]
+        if len(sols) < 2:
+            continue
+        j2 = np.array([float(s["j2"]) for s in sols])
+        peak = np.array([max(float(s["peak_acl_r"]), float(s["peak_acl_l"])) for s in sols])
+        err = abs(float(r["objective_error"])) if "objective_error" in r and np.isfinite(r["objective_error"]) else 0.0
+        close = j2 <= j2.min() * (1.0 + SAME_J2) + 2.0 * err
+        prone = peak[close] > threshold
+        rows.append({"index": int(r["index"]), "n_solutions": len(sols), "n_indistinguishable": int(close.sum()),
+                     "peak_spread_n": float(np.ptp(peak[close])), "class_differs": bool(prone.any() and not prone.all()),
+                     "flagged_uncertain": bool(r.get("numerically_uncertain", False)),
+                     "relative_j2_error": err / float(j2.min())})
+    return pd.DataFrame(rows, columns=["index", "n_solutions", "n_indistinguishable", "peak_spread_n", "class_differs",
+                                       "flagged_uncertain", "relative_j2_error"])
+
+
+def summarise(t: pd.DataFrame) -> dict:
+    """Counts and the peak spread over the landings with two or more indistinguishable optima."""
+    g = t[t["n_indistinguishable"] > 1]
+    return {"n_certified_with_two_solutions": int(len(t)), "n_with_indistinguishable_optima": int(len(g)),
+            "peak_spread_median_n": float(g["peak_spread_n"].median()) if len(g) else None,
+            "peak_spread_max_n": float(g["peak_spread_n"].max()) if len(g) else None,
+            "n_class_differs": int(g["class_differs"].sum()),
+            "class_differs_not_flagged": [int(i) for i in g.loc[g["class_differs"] & ~g["flagged_uncertain"], "index"]],
+            "relative_j2_error_median": float(t["relative_j2_error"].median()) if len(t) else None}
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--results", type=Path, default=Path("results"))
+    ap.add_argument("--variants", nargs="+", default=["base"])
+    ap.add_argument("--threshold", type=float, default=2000.0, help="N, the study's ACL threshold")
+    ap.add_argument("--out", type=Path, default=Path("bench/results/optimum_spread.json"))
+    a = ap.parse_args(argv)
+    out = {"results": str(a.results), "threshold_n": a.threshold, "same_j2": SAME_J2, "variants": {}}
+    for v in a.variants:
+        t = spread(certified_landings(a.results, v, a.threshold), a.threshold)
+        s = summarise(t)
+        out["variants"][v] = {**s, "landings": t.to_dict("records")}
+        med = "n/a" if s["peak_spread_median_n"] is None else f"{s['peak_spread_median_n']:.0f} N"
+        print(f"{v}: {s['n_with_indistinguishable_optima']} of {s['n_certified_with_two_solutions']} certified landings "
+              f"have optima within the tolerance; their peaks spread a median {med} (max "
+              f"{s['peak_spread_max_n'] or 0:.0f} N); classes differ on {s['n_class_differs']}, not flagged "
+              f"{s['class_differs_not_flagged']}; median J2 mesh error {100 * (s['relative_j2_error_median'] or 0):.2f} %")
+    save_json(out, a.out)
+    print(f"wrote {a.out}")
+    return out
+
+
+if __name__ == "__main__":
+    main()

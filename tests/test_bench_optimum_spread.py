@@ -1,0 +1,35 @@
+"""bench/optimum_spread.py: optima the mesh cannot tell apart, counted by hand on three certified
+landings."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+from optimum_spread import spread, summarise  # noqa: E402
+
+
+def _e(name, j2, peak_r, peak_l=100.0, status="converged"):
+    return f"certify_{name}:{status}:J2={j2}:acl={peak_r}/{peak_l}:err=10/10:it=50"
+
+
+def test_optima_within_the_mesh_error_of_j2_count_and_their_classes_compare():
+    rows = [  # landing 0: 1.0 % apart, J2 error 0.004 -> within 0.1 % + 2 x 0.004 / 0.1 = 8.1 %: one optimum, classes differ
+        (0, 0.004, [_e("branch", 0.100, 2500.0), _e("reference", 0.101, 1500.0)], False),
+        # landing 1: 20 % apart, J2 error 0.001 -> not within 2.1 %: the lowest alone
+        (1, 0.001, [_e("branch", 0.050, 2500.0), _e("reference", 0.060, 900.0), _e("adaptive", 0.05, 0, status="failed")],
+         False),
+        # landing 2: 0.25 % apart with no J2 error: only SAME_J2 (0.1 %) applies, so not within
+        (2, 0.0, [_e("branch", 0.0400, 1800.0), _e("reference", 0.0401, 1700.0)], True),
+    ]
+    df = pd.DataFrame([{"index": i, "certified": True, "included": True, "objective_error": err,
+                        "attempts": ";".join(a), "numerically_uncertain": unc} for i, err, a, unc in rows])
+    t = spread(df, 2000.0).set_index("index")
+    assert t.loc[0, "n_indistinguishable"] == 2 and t.loc[0, "peak_spread_n"] == 1000.0 and t.loc[0, "class_differs"]
+    assert t.loc[1, "n_solutions"] == 2 and t.loc[1, "n_indistinguishable"] == 1  # the failed start is no solution
+    assert t.loc[2, "n_indistinguishable"] == 1
+    s = summarise(t.reset_index())
+    assert (s["n_certified_with_two_solutions"], s["n_with_indistinguishable_optima"], s["n_class_differs"]) == (3, 1, 1)
+    assert s["class_differs_not_flagged"] == [0] and s["peak_spread_median_n"] == 1000.0
