@@ -18,7 +18,6 @@ does not see.
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 from pathlib import Path
 
@@ -27,20 +26,11 @@ import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from benchio import save_json  # noqa: E402
+from noise_floor_pool import certified_table  # noqa: E402
 
 from skiacl.ocp.multistart import SAME_J2  # noqa: E402
 from skiacl.ocp.records import OK_STATUS  # noqa: E402
 from skiacl.study.certify import parse_certify  # noqa: E402
-from skiacl.study.classify import classify  # noqa: E402
-from skiacl.study.store import read_landings  # noqa: E402
-
-
-def certified_landings(results: Path, variant: str, threshold: float) -> pd.DataFrame:
-    """The classified landings of the certified shards of ``variant`` found so far."""
-    files = sorted(p for p in (results / variant / "certified").glob("shard_*.h5") if re.fullmatch(r"shard_\d+\.h5", p.name))
-    if not files:
-        raise SystemExit(f"{results / variant / 'certified'}: no certified shard")
-    return classify(pd.concat([read_landings(p) for p in files], ignore_index=True), threshold)
 
 
 def spread(df: pd.DataFrame, threshold: float) -> pd.DataFrame:
@@ -86,7 +76,7 @@ def main(argv=None) -> dict:
     a = ap.parse_args(argv)
     out = {"results": str(a.results), "threshold_n": a.threshold, "same_j2": SAME_J2, "variants": {}}
     for v in a.variants:
-        t = spread(certified_landings(a.results, v, a.threshold), a.threshold)
+        t = spread(certified_table(a.results, v, a.threshold).reset_index(), a.threshold)
         s = summarise(t)
         out["variants"][v] = {**s, "landings": t.to_dict("records")}
         med = "n/a" if s["peak_spread_median_n"] is None else f"{s['peak_spread_median_n']:.0f} N"

@@ -77,7 +77,7 @@ def fig_risk(classification: pd.DataFrame, risk: Mapping, *, caption_note: str, 
             a.plot(x, p, color=RIGHT, lw=1.2)
             if fit_wo is not None:  # its own standardisation: z = eps / its SD
                 a.plot(x, partial_dependence(fit_wo, k, x / sd_wo[c], float(risk["confidence"]))[0], color="k",
-                       lw=0.8, ls="--", label=f"without the {risk['n_uncertain']} numerically uncertain")
+                       lw=0.8, ls="--")
             row = blk["components"][k]
             a.set_title(f"{component_label(c)}\nOR {format_or_na(row['odds_ratio'])}/SD, "
                         f"p {format_or_na(row['lr_pvalue'], '.2g')}", fontsize=7)

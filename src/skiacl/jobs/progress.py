@@ -31,7 +31,7 @@ from ..variants import all_solve_sources, certified_shard_hash, final_shard_path
 from .analysis import landing_summary
 from .environment import Log, stamp
 
-__all__ = ["finished_landings", "study_progress", "progress_lines", "same_optimum_line", "risk_line"]
+__all__ = ["finished_landings", "study_progress", "progress_lines", "same_optimum_line", "beyond_error_line", "risk_line"]
 
 
 def finished_landings(name: str, cfg: Mapping, sources: Mapping, results: str | os.PathLike) \
@@ -130,6 +130,13 @@ def same_optimum_line(o: Mapping) -> str:
             f"the same optimum, {med(o['median_abs_peak_difference_other_optimum'])} at another")
 
 
+def beyond_error_line(r: Mapping) -> str:
+    """How many of a paired comparison's landings (:func:`skiacl.study.paired.compare_pair`)
+    changed by more than their own numerical error bar, and the median bar."""
+    return (f"changed by more than its numerical error on {r['n_beyond_numerical_error']} of "
+            f"{r['n_with_numerical_error']} landings (median error {r['median_peak_difference_error']:.0f} N)")
+
+
 def _landings(n: int) -> str:
     """"1 landing", "n landings"."""
     return f"{n} landing" + ("" if n == 1 else "s")
@@ -187,8 +194,7 @@ def progress_lines(p: Mapping) -> list[str]:
             if "above_noise_floor" in r:
                 line += f"; above the noise floor: {r['above_noise_floor']} (p {r['noise_abs_change_pvalue']:.3g})"
             if r.get("n_with_numerical_error"):
-                line += (f"; beyond its numerical error on {r['n_beyond_numerical_error']} of "
-                         f"{r['n_with_numerical_error']} (median error {r['median_peak_difference_error']:.0f} N)")
+                line += f"; {beyond_error_line(r)}"
             lines.append(line)
             if "same_optimum" in r:
                 lines.append("    " + same_optimum_line(r["same_optimum"]))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from typing import Mapping, Sequence
 
-from ..figures.captions import paired_caption, risk_caption
+from ..figures.captions import SYNTHETIC, paired_caption, risk_caption
 from ..figures.risk import fig_paired, fig_risk
 from ..fileio import write_text_atomic
 from ..study.paired import compare_variants, paired_summary
@@ -14,15 +14,15 @@ from ..study.stats import to_markdown
 from .analysis import read_classification
 from .environment import Log, stamp, write_json
 from .figures import figure_context, save_outputs
-from .progress import same_optimum_line
+from .progress import beyond_error_line, same_optimum_line
 from .provenance import result_provenance
 
 __all__ = ["run_risk_model", "run_compare_variants"]
 
 
 def _synthetic_line(synthetic: bool) -> str:
-    return ("**SYNTHETIC recording:** these numbers describe the model on a synthetic landing, not real "
-            "skiers.\n\n" if synthetic else "")
+    """The Markdown tables' first line: the captions' SYNTHETIC disclaimer, in bold."""
+    return f"**{SYNTHETIC.strip()}**\n\n" if synthetic else ""
 
 
 def run_risk_model(classification_csv, recording_json, out_json, out_pdf, caption_txt, *, confidence: float,
@@ -42,14 +42,14 @@ def run_risk_model(classification_csv, recording_json, out_json, out_pdf, captio
     risk["provenance"] = result_provenance({"confidence": float(confidence), "seed": int(seed),
                                             "settings": risk["settings"]}, src)
     write_json(out_json, risk)
-    fits, ors = risk_tables(risk)
+    fits, or_table = risk_tables(risk)
     if out_csv is not None:
-        write_text_atomic(out_csv, ors.to_csv(index=False, float_format="%.10g"))
+        write_text_atomic(out_csv, or_table.to_csv(index=False, float_format="%.10g"))
     if out_md is not None:
         ci = f"{100 * float(confidence):g} %"
         write_text_atomic(out_md, _synthetic_line(synthetic) + "## Fits\n\n" + to_markdown(fits, "{:.3g}")
                           + f"\n## Odds ratio per SD ({ci} intervals; ml: maximum likelihood, Wald; firth: "
-                          "profile penalised likelihood)\n\n" + to_markdown(ors, "{:.3g}"))
+                          "profile penalised likelihood)\n\n" + to_markdown(or_table, "{:.3g}"))
     blk = risk["all"]
     if "components" in blk:
         ors = ", ".join(f"{c['name'][4:]} {c['odds_ratio']} ({c['or_ci_low']}-{c['or_ci_high']}, "
@@ -101,9 +101,7 @@ def run_compare_variants(classification_csvs: Sequence[str | os.PathLike], varia
             f"{r['fraction_difference_ci_high']:+.3f}); peak shift HL {pd_.get('hl_shift')} N "
             f"({pd_.get('hl_ci_low')} to {pd_.get('hl_ci_high')}), Wilcoxon p {pd_.get('pvalue')}"
             + (f"; above the noise floor: {r['above_noise_floor']}" if "above_noise_floor" in r else "")
-            + (f"; changed by more than its numerical error on {r['n_beyond_numerical_error']} of "
-               f"{r['n_with_numerical_error']} landings (median error {r['median_peak_difference_error']:.0f} N)"
-               if r.get("n_with_numerical_error") else ""))
+            + (f"; {beyond_error_line(r)}" if r.get("n_with_numerical_error") else ""))
         if "same_optimum" in r:
             log(f"{v} (the noise floor): {same_optimum_line(r['same_optimum'])}")
     fig = fig_paired(out, tables["base"], caption_note=note)

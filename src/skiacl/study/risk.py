@@ -321,11 +321,11 @@ def risk_tables(risk: dict) -> tuple[pd.DataFrame, pd.DataFrame]:
     by maximum likelihood and by Firth, and the reported estimate per degree, OR^(1/SD), for
     comparing variants whose SDs differ)."""
     fits, ors = [], []
+    num = lambda v: float("nan") if v is None else float(v)  # noqa: E731
     for sub in SUBSETS:
         b = risk[sub]
         cv = b.get("cv", {})
         sep = b.get("separation", {})
-        num = lambda v: float("nan") if v is None else float(v)  # noqa: E731
         fits.append({"landings": sub, "n": b["n"], "n_injury_prone": b["n_injury_prone"], "status": b["status"],
                      "estimator": b.get("estimator", ""), "separated": sep.get("separated", ""),
                      "auc_logistic": num(cv.get("logistic_auc")), "auc_boosting": num(cv.get("boosting_auc"))})
