@@ -7,13 +7,15 @@ study or sweep.
     python bench/optimum_spread.py --results results [--variants base stiff_boot ...]
                                    [--threshold 2000] [--out bench/results/optimum_spread.json]
 
-The tolerance is certification's own (``skiacl.ocp.multistart.SAME_J2``, relative) plus twice
-the reported solution's mesh error of J2 (``objective_error``: its change between the last two
-mesh levels), which stands in for each start's own: the attempts store every start's peak error
-bars but not its J2 error. Two optima within it cannot be ordered on this discretisation, so the
-spread of their peaks is numerical uncertainty that the peak's mesh error bar does not hold, and
-a class that differs between them is a tie that certification's rule (J2 within SAME_J2 alone)
-does not see.
+The tolerance is certification's tie rule with mesh errors
+(:func:`skiacl.ocp.certify.indistinguishable`: ``SAME_J2`` relative plus both solutions' J2 mesh
+errors, each the change of J2 between its last two mesh levels). Entries written before the
+attempts held each start's J2 error (``j2err``) have none; there the reported solution's error
+(``objective_error``) stands in for every start's. Two optima within it cannot be ordered on this
+discretisation, so the spread of their peaks is numerical uncertainty that the peak's mesh error
+bar does not hold, and a class that differs between them is a tie; ``class_differs_not_flagged``
+lists those that the study did not flag (none once the study certifies with
+``study.certify.tie_mesh_error``, the default; the 0.8.0 rule was J2 within SAME_J2 alone).
 """
 from __future__ import annotations
 
@@ -28,6 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from benchio import save_json  # noqa: E402
 from noise_floor_pool import certified_table  # noqa: E402
 
+from skiacl.ocp.certify import indistinguishable  # noqa: E402
 from skiacl.ocp.multistart import SAME_J2  # noqa: E402
 from skiacl.ocp.records import OK_STATUS  # noqa: E402
 from skiacl.study.certify import parse_certify  # noqa: E402
@@ -45,8 +48,12 @@ def spread(df: pd.DataFrame, threshold: float) -> pd.DataFrame:
             continue
         j2 = np.array([float(s["j2"]) for s in sols])
         peak = np.array([max(float(s["peak_acl_r"]), float(s["peak_acl_l"])) for s in sols])
-        err = abs(float(r["objective_error"])) if "objective_error" in r and np.isfinite(r["objective_error"]) else 0.0
-        close = j2 <= j2.min() * (1.0 + SAME_J2) + 2.0 * err
+        rep = abs(float(r["objective_error"])) if "objective_error" in r and np.isfinite(r["objective_error"]) else 0.0
+        own = np.array([float(s.get("j2_error", np.nan)) for s in sols])
+        errs = np.where(np.isfinite(own), np.abs(own), rep)
+        lo = int(np.argmin(j2))
+        close = np.array([indistinguishable(j2[lo], j2[k], errs[lo], errs[k]) for k in range(len(sols))])
+        err = float(errs[lo])
         prone = peak[close] > threshold
         rows.append({"index": int(r["index"]), "n_solutions": len(sols), "n_indistinguishable": int(close.sum()),
                      "peak_spread_n": float(np.ptp(peak[close])), "class_differs": bool(prone.any() and not prone.all()),

@@ -33,3 +33,16 @@ def test_optima_within_the_mesh_error_of_j2_count_and_their_classes_compare():
     s = summarise(t.reset_index())
     assert (s["n_certified_with_two_solutions"], s["n_with_indistinguishable_optima"], s["n_class_differs"]) == (3, 1, 1)
     assert s["class_differs_not_flagged"] == [0] and s["peak_spread_median_n"] == 1000.0
+
+
+def test_each_starts_own_j2_error_is_used_where_the_attempts_hold_it():
+    """0.6 % apart: the reported solution's J2 error (0) would not join them, the starts' own
+    (0.0002 each, of J2 0.1: 0.1 % + 0.4 % = 0.5 %) would not either, 0.0003 each (0.7 %) does."""
+    def e(name, j2, peak, j2err):
+        return f"certify_{name}:converged:J2={j2}:acl={peak}/100:err=10/10:j2err={j2err}:it=50"
+    rows = [{"index": i, "certified": True, "included": True, "objective_error": 0.0, "numerically_uncertain": False,
+             "attempts": ";".join([e("branch", 0.1, 2500.0, je), e("reference", 0.1006, 1500.0, je)])}
+            for i, je in ((0, 0.0002), (1, 0.0003))]
+    t = spread(pd.DataFrame(rows), 2000.0).set_index("index")
+    assert t.loc[0, "n_indistinguishable"] == 1 and t.loc[1, "n_indistinguishable"] == 2
+    assert abs(t.loc[1, "relative_j2_error"] - 0.003) < 1e-12

@@ -12,7 +12,8 @@ import pytest
 
 from skiacl import variants
 from skiacl.jobs import montecarlo
-from skiacl.ocp.certify import SAME_J2, Choice, certified_result, choose, in_band, needs_certification
+from skiacl.ocp.certify import (SAME_J2, Choice, certified_result, choose, in_band, indistinguishable,
+                                needs_certification)
 from skiacl.study.certify import before_table, certify_summary, parse_certify
 from skiacl.study.classify import classify, clopper_pearson, numerical_bounds, summary
 from skiacl.study.store import (content_hash, merge_shards, read_landings, read_provenance, read_trajectory,
@@ -66,6 +67,40 @@ def test_a_tie_of_j2_across_the_threshold_is_flagged():
     assert choose({"branch": ("converged", 0.05, 2100.0), "adaptive": ("converged", 0.05, 2200.0)}, T).tie == []
 
 
+def test_a_tie_counts_both_solutions_j2_mesh_errors():
+    """J2 0.5 % apart, each J2 known to 0.3 % (its mesh error): the two optima cannot be ordered, so
+    with their classes differing the landing is a tie; the tolerance alone (0.1 %) misses it, as
+    does a candidate without an error (NaN counts 0). Numbers by hand: |dJ2| = 1.17e-4 against
+    1e-3 x 0.0234 + 2 x 7.02e-5 = 1.638e-4."""
+    j2, e = 0.0234, 0.003 * 0.0234
+    c = {"branch": ("converged", j2, 1851.0, e), "adaptive": ("converged", j2 * 1.005, 2026.0, e)}
+    assert choose(c, T) == Choice("branch", ["branch", "adaptive"])
+    assert choose(c, T, mesh_error=False) == Choice("branch", [])
+    assert choose({k: v[:3] for k, v in c.items()}, T).tie == []  # no errors given: the tolerance alone
+    assert choose({"branch": ("converged", j2, 1851.0, np.nan), "adaptive": ("converged", j2 * 1.005, 2026.0, e)},
+                  T).tie == []  # one error only (7.0e-5 + 2.3e-5 < 1.17e-4)
+    # the lower J2 still replaces the branch (by more than SAME_J2), and the tie is then named from it
+    c = {"branch": ("converged", j2 * 1.005, 2026.0, e), "reference": ("converged", j2, 1851.0, e)}
+    assert choose(c, T) == Choice("reference", ["reference", "branch"])
+    assert indistinguishable(1.0, 1.001) and not indistinguishable(1.0, 1.0011)
+    assert indistinguishable(1.0, 1.0109, 0.005, 0.005) and indistinguishable(1.0, 0.9905, np.nan, 0.009)
+
+
+def test_each_solutions_j2_error_is_stored_and_decides_the_tie():
+    """certified_result on refined stand-ins: every certify entry carries its solution's J2 mesh
+    error (``j2err``, read back by parse_certify), and the tie uses them."""
+    branch = landing(4, 1900.0, 0.0, refined=True)
+    start = landing(4, 2100.0, 0.0, refined=True)
+    for r, j2 in ((branch, 0.050), (start, 0.0502)):  # 0.4 % apart
+        r.final.objective = j2
+        r.refinement.j2_error = 0.0002  # 0.4 % of J2 each
+    out = certified_result(branch, {"adaptive": start}, T)
+    assert out.certification == Choice("branch", ["branch", "adaptive"])
+    sols, _ = parse_certify(";".join(out.record.attempts))
+    assert sols["branch"]["j2_error"] == 0.0002 and sols["adaptive"]["j2_error"] == 0.0002
+    assert certified_result(branch, {"adaptive": start}, T, mesh_error=False).certification.tie == []
+
+
 def test_which_landings_are_certified():
     assert needs_certification(landing(0, 2100.0, 0.1), T, [0.8, 1.25])
     assert not needs_certification(landing(0, 3000.0, 0.1), T, [0.8, 1.25])
@@ -109,7 +144,7 @@ def test_one_parser_reads_the_audit_and_the_certify_entries():
     from skiacl.study.audit import parse_audit
     s = ("warm_start:Solve_Succeeded;audit_reference:converged:J2=1.5:acl=2000/1500.5:it=12;"
          "certify_branch:acceptable:J2=1.25:acl=2100/900:err=3/4:it=-1;certified:reference;certify_tie:a,b;"
-         "audit_warm_start:failed:J2=7:acl=1/2:it=-1;certify_reference:converged:J2=1:acl=5/6:err=0.5/0.25:it=9;"
+         "audit_warm_start:failed:J2=7:acl=1/2:it=-1;certify_reference:converged:J2=1:acl=5/6:err=0.5/0.25:j2err=0.125:it=9;"
          "audit_bad:converged:J2=1:acl=1/2:err=1/1:it=3;certify_bad:converged:J2=1:acl=1/2:it=3")
     assert parse_audit(s) == [
         {"start": "reference", "status": "converged", "j2": 1.5, "peak_acl_r": 2000.0, "peak_acl_l": 1500.5,
@@ -117,9 +152,12 @@ def test_one_parser_reads_the_audit_and_the_certify_entries():
         {"start": "warm_start", "status": "failed", "j2": 7.0, "peak_acl_r": 1.0, "peak_acl_l": 2.0, "iterations": -1}]
     sols, chosen = parse_certify(s)
     assert chosen == "reference" and list(sols) == ["branch", "reference"]
-    assert sols["branch"] == {"status": "acceptable", "j2": 1.25, "peak_acl_r": 2100.0, "peak_acl_l": 900.0,
-                              "peak_error_r": 3.0, "peak_error_l": 4.0, "iterations": -1}
+    b = dict(sols["branch"])
+    assert np.isnan(b.pop("j2_error"))  # an entry written before J2's error was recorded
+    assert b == {"status": "acceptable", "j2": 1.25, "peak_acl_r": 2100.0, "peak_acl_l": 900.0,
+                 "peak_error_r": 3.0, "peak_error_l": 4.0, "iterations": -1}
     assert list(sols["reference"]) == list(sols["branch"]) and sols["reference"]["peak_error_l"] == 0.25
+    assert sols["reference"]["j2_error"] == 0.125
     assert parse_certify("warm_start:Solve_Succeeded") == ({}, None) and parse_audit("") == []
 
 
@@ -315,6 +353,11 @@ def test_certify_config_carries_the_threshold_and_the_shard_config_does_not():
     off["study"]["certify"]["enabled"] = False
     assert variants.certify_config(off, "m", "v") is None
     assert "certify" not in variants.shard_config(cfg, "m", "v")["study"]
+    assert on["certify"]["tie_mesh_error"] is True  # the default tie rule
+    old = copy.deepcopy(cfg)
+    old["study"]["certify"]["tie_mesh_error"] = False
+    assert variants.certify_config(old, "m", "v") != on  # another tie rule: certified again
+    assert variants.shard_config(old, "m", "v") == variants.shard_config(cfg, "m", "v")  # the solves stay
 
 
 def test_config_refuses_a_band_without_the_threshold(tmp_path):

@@ -465,7 +465,8 @@ properties:
           solved again from the starts, and the study reports the solution of lowest J2 (a start
           replaces the study path's only when its J2 is lower by more than 1e-3 relative); every
           start's J2, peak and class stay in the landing's attempts. Two converged solutions of
-          equal J2 (within 1e-3) and different class make the landing numerically uncertain.
+          equal J2 (within 1e-3, plus both J2 mesh errors with tie_mesh_error) and different
+          class make the landing numerically uncertain (a tie).
           Changing the band, the starts or (while enabled) the threshold re-solves the shards
         type: object
         default: {}
@@ -487,6 +488,18 @@ properties:
             default: [0.56, 2.15]
           uncertain:
             description: "also certify the landings whose class could flip within their mesh error"
+            type: boolean
+            default: true
+          tie_mesh_error:
+            description: >-
+              a tie is two converged solutions of different class whose J2 differ by at most
+              1e-3 relative plus both solutions' J2 mesh errors (the change of J2 between their
+              last two mesh levels; each solution is refined on its own mesh, so J2 closer than
+              that do not say which optimum is lower). false: 1e-3 alone, the rule before this
+              setting. Measured by bench/optimum_spread.py (bench/results/optimum_spread.json):
+              on 97 certified landings the median J2 mesh error (0.17-0.43 %) exceeded 1e-3, and 2
+              landings had an optimum of the other class within it that 1e-3 alone did not flag.
+              Changes only the certify jobs (their hash), not the shards' solves
             type: boolean
             default: true
           starts:

@@ -217,6 +217,7 @@ def run_certify(shard_h5: str | os.PathLike, out_h5: str | os.PathLike, referenc
     landings as one run straight through (tested).
     Returns {index: Choice} of the certified landings."""
     thr, band, unc = float(certify["threshold"]), list(certify["band"]), bool(certify["uncertain"])
+    tie_err = bool(certify.get("tie_mesh_error", True))
     prov_in = read_provenance(shard_h5)
     if prov_in.get("config_hash") != config_hash(cfg):
         raise ValueError(f"{shard_h5}: config_hash {prov_in.get('config_hash')} is not that of this study's solves "
@@ -251,7 +252,7 @@ def run_certify(shard_h5: str | os.PathLike, out_h5: str | os.PathLike, referenc
             continue
         t0 = time.perf_counter()
         solved = auditor.solve_results(eps[b.index - lo], index=b.index)
-        c = certify_one(b, solved, thr)
+        c = certify_one(b, solved, thr, mesh_error=tie_err)
         choices[b.index] = c.choice
         rep, upd = [], {}
         if c.winner is None:

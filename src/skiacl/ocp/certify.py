@@ -13,9 +13,16 @@ certified when
 A certified landing is solved again from each of the audit's starts (:mod:`skiacl.ocp.multistart`); the
 study reports the solution of lowest J2 (J2 of the reported, refined solution). A start replaces
 the study path's solution (the branch) only when its J2 is lower by more than :data:`SAME_J2`
-(relative: IPOPT's tolerance, the audit's rule). A *tie* is another converged solution within
-:data:`SAME_J2` of the lowest J2 whose class differs: the data cannot say which class the landing
-has, so it is flagged and counted in the fraction's numerical bounds.
+(relative: IPOPT's tolerance, the audit's rule). A *tie* is another converged solution whose J2
+is indistinguishable from the reported one's and whose class differs: the data cannot say which
+class the landing has, so it is flagged and counted in the fraction's numerical bounds. Two J2
+are indistinguishable when they differ by at most :data:`SAME_J2` x |J2| plus, with
+``study.certify.tie_mesh_error`` (default), both solutions' J2 mesh errors (the change of J2
+between their last two mesh levels, :attr:`skiacl.ocp.refine.Refinement.j2_error`): each
+solution is refined on a mesh of its own, so two J2 closer than their discretisation errors do
+not say which optimum is lower (``bench/optimum_spread.py`` measured such pairs of different
+class that the tolerance alone missed). The same rule tells the noise floor's runs' optima
+apart (:func:`skiacl.study.paired.same_optimum`).
 
 The study certifies in a job of its own after each shard (``rule certify``,
 :func:`skiacl.jobs.montecarlo.run_certify`): it reads the stored landings as :class:`Branch` rows,
@@ -24,8 +31,9 @@ the shards' solves do not depend on the threshold or on the certification settin
 variant that changes only those reuses them.
 
 Nothing is dropped: the landing's ``attempts`` keep its own path's entries, then one
-``certify_<name>:<status>:J2=..:acl=<r>/<l>:err=<r>/<l>:it=..`` entry per solution (the branch
-first, forces in N), then ``certified:<name>`` (the solution reported) and, for a tie,
+``certify_<name>:<status>:J2=..:acl=<r>/<l>:err=<r>/<l>:j2err=..:it=..`` entry per solution (the
+branch first, forces in N; ``j2err`` its J2 mesh error, absent from entries written before it was
+recorded), then ``certified:<name>`` (the solution reported) and, for a tie,
 ``certify_tie:<name>,<name>``.
 """
 from __future__ import annotations
@@ -40,8 +48,8 @@ from .multistart import SAME_J2
 from .records import OK_STATUS
 from .refine import numerically_uncertain
 
-__all__ = ["SAME_J2", "Branch", "Certified", "Choice", "in_band", "needs_certification", "choose", "entry",
-           "certify", "certified_landing", "certified_result"]
+__all__ = ["SAME_J2", "Branch", "Certified", "Choice", "in_band", "needs_certification", "indistinguishable",
+           "choose", "entry", "certify", "certified_landing", "certified_result"]
 
 
 
@@ -57,12 +65,17 @@ def _errors(res) -> np.ndarray:
     return np.asarray(rf.peak_error, float) if rf is not None else np.full(2, np.nan)
 
 
+def _j2_error(res) -> float:
+    rf = res.refinement
+    return float(rf.j2_error) if rf is not None else float("nan")
+
+
 @dataclass(frozen=True)
 class Branch:
     """The study path's landing as certification sees it: what its shard stores (status of the
     study-mesh solve, J2 and deciding peaks (N) of the reported, refined solution, each knee's
     mesh error (N, NaN without refinement), IPOPT iterations and wall seconds of every solve so
-    far, the attempts)."""
+    far, the attempts, whether it was refined, J2's mesh error (NaN without refinement))."""
 
     index: int
     status: str
@@ -73,6 +86,7 @@ class Branch:
     wall_seconds: float
     attempts: tuple
     refined: bool
+    objective_error: float = float("nan")
 
     @property
     def ok(self) -> bool:
@@ -85,7 +99,7 @@ class Branch:
         return cls(int(res.index), fin.status if res.record.ok else res.record.status, float(fin.objective),
                    tuple(float(v) for v in fin.analysis.peak_acl), tuple(float(v) for v in _errors(res)),
                    int(res.iterations), float(res.record.wall_seconds), tuple(res.record.attempts or ()),
-                   res.refinement is not None)
+                   res.refinement is not None, _j2_error(res))
 
     @classmethod
     def from_row(cls, row: Mapping) -> "Branch":
@@ -95,11 +109,13 @@ class Branch:
         return cls(int(row["index"]), str(row["status"]), float(row["objective"]),
                    (float(row["peak_acl_r"]), float(row["peak_acl_l"])), err, int(row["iterations"]),
                    float(row["wall_seconds"]), tuple(att.split(";")) if att else (),
-                   int(row["mesh_levels"]) > 0 or bool(np.all(np.isfinite(err))))
+                   int(row["mesh_levels"]) > 0 or bool(np.all(np.isfinite(err))),
+                   float(row.get("objective_error", float("nan"))))
 
     def entry(self) -> str:
         """Its ``certify_branch:...`` entry (see the module docstring)."""
-        return _entry("branch", self.status, self.objective, self.peaks, self.errors, self.iterations)
+        return _entry("branch", self.status, self.objective, self.peaks, self.errors, self.iterations,
+                      self.objective_error)
 
 
 def needs_certification(branch: "Branch", acl_threshold_n: float, band: Sequence[float],
@@ -116,17 +132,17 @@ def needs_certification(branch: "Branch", acl_threshold_n: float, band: Sequence
     return bool(uncertain and b.refined and numerically_uncertain(b.peaks, b.errors, acl_threshold_n))
 
 
-def _entry(name: str, status: str, j2: float, peaks, errors, iterations: int) -> str:
+def _entry(name: str, status: str, j2: float, peaks, errors, iterations: int, j2_error: float) -> str:
     r, l = (float(v) for v in peaks)
     er, el = (float(v) for v in errors)
     return (f"certify_{name}:{status}:J2={float(j2):.10g}:acl={r:.8g}/{l:.8g}"
-            f":err={er:.6g}/{el:.6g}:it={int(iterations)}")
+            f":err={er:.6g}/{el:.6g}:j2err={float(j2_error):.6g}:it={int(iterations)}")
 
 
 def entry(name: str, res) -> str:
     """A start's solution's ``attempts`` entry (see the module docstring)."""
     b = Branch.of(res)
-    return _entry(name, b.status, b.objective, b.peaks, b.errors, b.iterations)
+    return _entry(name, b.status, b.objective, b.peaks, b.errors, b.iterations, b.objective_error)
 
 
 @dataclass
@@ -138,23 +154,37 @@ class Choice:
     tie: list = field(default_factory=list)
 
 
-def choose(cands: Mapping[str, tuple], acl_threshold_n: float, same_j2: float = SAME_J2) -> Choice:
-    """The lowest-J2 solution of ``cands`` (name -> (status, J2, deciding peak N), the branch
-    first): the converged solution of lowest J2, which replaces the branch only when its J2 is
-    lower than the branch's by more than ``same_j2`` relative, or the branch failed (the audit's
-    rule, :func:`skiacl.study.audit.audit_summary`); the tie as in the module docstring."""
+def indistinguishable(j2_a: float, j2_b: float, err_a: float = 0.0, err_b: float = 0.0,
+                      same_j2: float = SAME_J2) -> bool:
+    """Whether two J2 values (1) are one optimum to the solver's tolerance and the meshes'
+    resolution: |J2_a - J2_b| <= same_j2 |J2_a| + |err_a| + |err_b| (errors: each solution's J2
+    mesh error; NaN counts as 0, an unrefined solution)."""
+    e = float(np.nan_to_num(abs(err_a))) + float(np.nan_to_num(abs(err_b)))
+    return bool(abs(j2_b - j2_a) <= same_j2 * abs(j2_a) + e)
+
+
+def choose(cands: Mapping[str, tuple], acl_threshold_n: float, same_j2: float = SAME_J2,
+           mesh_error: bool = True) -> Choice:
+    """The lowest-J2 solution of ``cands`` (name -> (status, J2, deciding peak N[, J2 mesh
+    error]), the branch first): the converged solution of lowest J2, which replaces the branch
+    only when its J2 is lower than the branch's by more than ``same_j2`` relative, or the branch
+    failed (the audit's rule, :func:`skiacl.study.audit.audit_summary`); the tie as in the module
+    docstring: another converged solution of the other class whose J2 is
+    :func:`indistinguishable` from the reported one's, with both J2 mesh errors when
+    ``mesh_error`` (a candidate without one counts 0)."""
     names = list(cands)
     ok = [n for n in names if cands[n][0] in OK_STATUS]
     best = names[0]
     if ok:
         low = min(ok, key=lambda n: cands[n][1])
-        b_st, b_j2, _ = cands[best]
+        b_st, b_j2 = cands[best][:2]
         if b_st not in OK_STATUS or cands[low][1] < b_j2 * (1.0 - same_j2):
             best = low
-    b_st, b_j2, b_p = cands[best]
+    b_st, b_j2, b_p = cands[best][:3]
+    err = {n: (float(c[3]) if mesh_error and len(c) > 3 else 0.0) for n, c in cands.items()}
     tie = []
     if b_st in OK_STATUS:
-        tie = [n for n in ok if n != best and abs(cands[n][1] - b_j2) <= same_j2 * abs(b_j2)
+        tie = [n for n in ok if n != best and indistinguishable(b_j2, cands[n][1], err[best], err[n], same_j2)
                and (cands[n][2] > acl_threshold_n) != (b_p > acl_threshold_n)]
     return Choice(best, [best] + tie if tie else [])
 
@@ -173,14 +203,14 @@ class Certified:
 
 
 def certify(branch: Branch, solved: Mapping[str, object], acl_threshold_n: float,
-            same_j2: float = SAME_J2) -> Certified:
+            same_j2: float = SAME_J2, mesh_error: bool = True) -> Certified:
     """Compare the branch with the starts' solutions ``solved`` (name -> LandingResult) and pick
-    the lowest-J2 one (:func:`choose`)."""
-    cands = {"branch": (branch.status, branch.objective, float(np.max(branch.peaks)))}
+    the lowest-J2 one (:func:`choose`; ``mesh_error``: ties within both J2 mesh errors)."""
+    cands = {"branch": (branch.status, branch.objective, float(np.max(branch.peaks)), branch.objective_error)}
     for n, r in solved.items():
         b = Branch.of(r)
-        cands[n] = (b.status, b.objective, float(np.max(b.peaks)))
-    choice = choose(cands, acl_threshold_n, same_j2)
+        cands[n] = (b.status, b.objective, float(np.max(b.peaks)), b.objective_error)
+    choice = choose(cands, acl_threshold_n, same_j2, mesh_error)
     attempts = list(branch.attempts) + [branch.entry()] + [entry(n, r) for n, r in solved.items()] + \
         [f"certified:{choice.chosen}"] + ([f"certify_tie:{','.join(choice.tie)}"] if choice.tie else [])
     its = [max(0, branch.iterations)] + [max(0, int(r.iterations)) for r in solved.values()]
@@ -210,10 +240,11 @@ def certified_landing(c: Certified, branch: Branch, eps_deg) -> object:
     return _as_reported(c.winner, c, branch.index, eps_deg)
 
 
-def certified_result(branch, solved: Mapping[str, object], acl_threshold_n: float, same_j2: float = SAME_J2):
+def certified_result(branch, solved: Mapping[str, object], acl_threshold_n: float, same_j2: float = SAME_J2,
+                     mesh_error: bool = True):
     """In memory: the LandingResult reported after certifying ``branch`` (the study path's
     LandingResult) against ``solved`` (start name -> LandingResult); ``certification`` is the
     :class:`Choice`. (The study's certify job works on stored landings: :func:`certify`.)"""
     b = Branch.of(branch)
-    c = certify(b, solved, acl_threshold_n, same_j2)
+    c = certify(b, solved, acl_threshold_n, same_j2, mesh_error)
     return _as_reported(branch if c.winner is None else c.winner, c, branch.index, branch.eps_deg)

@@ -2,9 +2,10 @@
 (:mod:`skiacl.ocp.certify`) append to a landing's ``attempts`` (entries joined with ";")::
 
     audit_<start>:<status>:J2=<j2>:acl=<r>/<l>:it=<iterations>
-    certify_<name>:<status>:J2=<j2>:acl=<r>/<l>:err=<er>/<el>:it=<iterations>
+    certify_<name>:<status>:J2=<j2>:acl=<r>/<l>:err=<er>/<el>[:j2err=<e>]:it=<iterations>
 
-Peaks and errors are in N; ``err`` (the certification's peak error estimates) only in the second.
+Peaks and errors are in N; ``err`` (the certification's peak error estimates) and ``j2err`` (J2's
+mesh error, absent from entries written before it was recorded: read as NaN) only in the second.
 """
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ __all__ = ["solution_entries"]
 
 
 def _pattern(prefix: str, with_error: bool) -> re.Pattern:
-    err = r":err=(?P<er>[^/]+)/(?P<el>[^:]+)" if with_error else ""
+    err = r":err=(?P<er>[^/]+)/(?P<el>[^:]+)(?::j2err=(?P<je>[^:]+))?" if with_error else ""
     return re.compile(rf"^{prefix}_(?P<name>[a-z_]+):(?P<status>[a-z]+):J2=(?P<j2>[^:]+):acl=(?P<r>[^/]+)/"
                       rf"(?P<l>[^:]+){err}:it=(?P<it>-?\d+)$")
 
@@ -25,7 +26,8 @@ _PATTERNS = {"audit": _pattern("audit", False), "certify": _pattern("certify", T
 def solution_entries(attempts: str, prefix: str) -> list[tuple[str, dict]]:
     """``(name, solution)`` for each ``<prefix>_<name>:...`` entry of ``attempts`` (``prefix``
     "audit" or "certify"), in order. A solution has status, j2, peak_acl_r, peak_acl_l, for
-    "certify" also peak_error_r, peak_error_l, and iterations; other entries are skipped."""
+    "certify" also peak_error_r, peak_error_l, j2_error (NaN where the entry has none), and
+    iterations; other entries are skipped."""
     pattern = _PATTERNS[prefix]
     out = []
     for a in str(attempts).split(";"):
@@ -34,7 +36,8 @@ def solution_entries(attempts: str, prefix: str) -> list[tuple[str, dict]]:
             sol = {"status": m["status"], "j2": float(m["j2"]), "peak_acl_r": float(m["r"]),
                    "peak_acl_l": float(m["l"])}
             if "er" in pattern.groupindex:
-                sol.update(peak_error_r=float(m["er"]), peak_error_l=float(m["el"]))
+                sol.update(peak_error_r=float(m["er"]), peak_error_l=float(m["el"]),
+                           j2_error=float(m["je"]) if m["je"] is not None else float("nan"))
             sol["iterations"] = int(m["it"])
             out.append((m["name"], sol))
     return out
