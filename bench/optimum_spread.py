@@ -16,6 +16,8 @@ discretisation, so the spread of their peaks is numerical uncertainty that the p
 bar does not hold, and a class that differs between them is a tie; ``class_differs_not_flagged``
 lists those that the study did not flag (none once the study certifies with
 ``study.certify.tie_mesh_error``, the default; the 0.8.0 rule was J2 within SAME_J2 alone).
+It also applies certification's tie rule (``skiacl.ocp.certify.choose``) to each landing's stored
+solutions, with both J2 mesh errors and with the tolerance alone, and counts the ties of each.
 """
 from __future__ import annotations
 
@@ -30,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from benchio import save_json  # noqa: E402
 from noise_floor_pool import certified_table  # noqa: E402
 
-from skiacl.ocp.certify import indistinguishable  # noqa: E402
+from skiacl.ocp.certify import choose, indistinguishable  # noqa: E402
 from skiacl.ocp.multistart import SAME_J2  # noqa: E402
 from skiacl.ocp.records import OK_STATUS  # noqa: E402
 from skiacl.study.certify import parse_certify  # noqa: E402
@@ -55,12 +57,18 @@ def spread(df: pd.DataFrame, threshold: float) -> pd.DataFrame:
         close = np.array([indistinguishable(j2[lo], j2[k], errs[lo], errs[k]) for k in range(len(sols))])
         err = float(errs[lo])
         prone = peak[close] > threshold
+        named = parse_certify(r["attempts"])[0]
+        cands = {n: (s["status"], float(s["j2"]), max(float(s["peak_acl_r"]), float(s["peak_acl_l"])),
+                     float(s.get("j2_error", np.nan))) for n, s in named.items()}
         rows.append({"index": int(r["index"]), "n_solutions": len(sols), "n_indistinguishable": int(close.sum()),
+                     "tie_with_mesh_error": bool(choose(cands, threshold).tie),
+                     "tie_tolerance_only": bool(choose(cands, threshold, mesh_error=False).tie),
                      "peak_spread_n": float(np.ptp(peak[close])), "class_differs": bool(prone.any() and not prone.all()),
                      "flagged_uncertain": bool(r.get("numerically_uncertain", False)),
                      "relative_j2_error": err / float(j2.min())})
-    return pd.DataFrame(rows, columns=["index", "n_solutions", "n_indistinguishable", "peak_spread_n", "class_differs",
-                                       "flagged_uncertain", "relative_j2_error"])
+    return pd.DataFrame(rows, columns=["index", "n_solutions", "n_indistinguishable", "tie_with_mesh_error",
+                                       "tie_tolerance_only", "peak_spread_n", "class_differs", "flagged_uncertain",
+                                       "relative_j2_error"])
 
 
 def summarise(t: pd.DataFrame) -> dict:
@@ -71,7 +79,11 @@ def summarise(t: pd.DataFrame) -> dict:
             "peak_spread_max_n": float(g["peak_spread_n"].max()) if len(g) else None,
             "n_class_differs": int(g["class_differs"].sum()),
             "class_differs_not_flagged": [int(i) for i in g.loc[g["class_differs"] & ~g["flagged_uncertain"], "index"]],
-            "relative_j2_error_median": float(t["relative_j2_error"].median()) if len(t) else None}
+            "relative_j2_error_median": float(t["relative_j2_error"].median()) if len(t) else None,
+            # certification's tie rule on the stored solutions, now (J2 within SAME_J2 plus both J2
+            # mesh errors) and before tie_mesh_error (SAME_J2 alone)
+            "n_ties_with_mesh_error": int(t["tie_with_mesh_error"].sum()),
+            "n_ties_tolerance_only": int(t["tie_tolerance_only"].sum())}
 
 
 def main(argv=None) -> dict:
@@ -90,7 +102,9 @@ def main(argv=None) -> dict:
         print(f"{v}: {s['n_with_indistinguishable_optima']} of {s['n_certified_with_two_solutions']} certified landings "
               f"have optima within the tolerance; their peaks spread a median {med} (max "
               f"{s['peak_spread_max_n'] or 0:.0f} N); classes differ on {s['n_class_differs']}, not flagged "
-              f"{s['class_differs_not_flagged']}; median J2 mesh error {100 * (s['relative_j2_error_median'] or 0):.2f} %")
+              f"{s['class_differs_not_flagged']}; median J2 mesh error {100 * (s['relative_j2_error_median'] or 0):.2f} %; "
+              f"certification's tie rule gives {s['n_ties_with_mesh_error']} ties ({s['n_ties_tolerance_only']} with "
+              "the tolerance alone)")
     save_json(out, a.out)
     print(f"wrote {a.out}")
     return out

@@ -33,6 +33,8 @@ def test_optima_within_the_mesh_error_of_j2_count_and_their_classes_compare():
     s = summarise(t.reset_index())
     assert (s["n_certified_with_two_solutions"], s["n_with_indistinguishable_optima"], s["n_class_differs"]) == (3, 1, 1)
     assert s["class_differs_not_flagged"] == [0] and s["peak_spread_median_n"] == 1000.0
+    # landing 0 has no j2err entries (written before they were stored): both tie rules see 1 % > 0.1 %
+    assert (s["n_ties_with_mesh_error"], s["n_ties_tolerance_only"]) == (0, 0)
 
 
 def test_each_starts_own_j2_error_is_used_where_the_attempts_hold_it():
@@ -45,4 +47,8 @@ def test_each_starts_own_j2_error_is_used_where_the_attempts_hold_it():
             for i, je in ((0, 0.0002), (1, 0.0003))]
     t = spread(pd.DataFrame(rows), 2000.0).set_index("index")
     assert t.loc[0, "n_indistinguishable"] == 1 and t.loc[1, "n_indistinguishable"] == 2
+    # the tie rule on the stored solutions: landing 1's classes differ within both errors, not within 0.1 % alone
+    assert t["tie_with_mesh_error"].tolist() == [False, True] and t["tie_tolerance_only"].tolist() == [False, False]
+    s = summarise(t.reset_index())
+    assert (s["n_ties_with_mesh_error"], s["n_ties_tolerance_only"]) == (1, 0)
     assert abs(t.loc[1, "relative_j2_error"] - 0.003) < 1e-12
