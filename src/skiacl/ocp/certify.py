@@ -154,13 +154,15 @@ class Choice:
     tie: list = field(default_factory=list)
 
 
-def indistinguishable(j2_a: float, j2_b: float, err_a: float = 0.0, err_b: float = 0.0,
-                      same_j2: float = SAME_J2) -> bool:
+def indistinguishable(j2_a, j2_b, err_a=0.0, err_b=0.0, same_j2: float = SAME_J2):
     """Whether two J2 values (1) are one optimum to the solver's tolerance and the meshes'
     resolution: |J2_a - J2_b| <= same_j2 |J2_a| + |err_a| + |err_b| (errors: each solution's J2
-    mesh error; NaN counts as 0, an unrefined solution)."""
-    e = float(np.nan_to_num(abs(err_a))) + float(np.nan_to_num(abs(err_b)))
-    return bool(abs(j2_b - j2_a) <= same_j2 * abs(j2_a) + e)
+    mesh error; NaN counts as 0, an unrefined solution). Scalars give a bool; arrays (elementwise,
+    e.g. two runs' landings) a boolean array."""
+    a, b = np.asarray(j2_a, float), np.asarray(j2_b, float)
+    e = np.nan_to_num(np.abs(np.asarray(err_a, float))) + np.nan_to_num(np.abs(np.asarray(err_b, float)))
+    out = np.abs(b - a) <= same_j2 * np.abs(a) + e
+    return bool(out) if out.ndim == 0 else out
 
 
 def choose(cands: Mapping[str, tuple], acl_threshold_n: float, same_j2: float = SAME_J2,

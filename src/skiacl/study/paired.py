@@ -37,6 +37,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from ..ocp.certify import indistinguishable
 from ..ocp.multistart import SAME_J2
 
 __all__ = ["paired_table", "mcnemar_exact", "newcombe_paired_ci", "signed_rank_cdf", "hodges_lehmann",
@@ -205,7 +206,7 @@ def same_optimum(base: pd.DataFrame, variant: pd.DataFrame, same_j2: float = SAM
     rel = (jv - jb) / np.abs(jb)
     dp = np.abs(m["peak_acl_max_v"].to_numpy(float) - m["peak_acl_max_b"].to_numpy(float))
     tol = same_j2 + err / np.abs(jb)
-    same = np.abs(rel) <= tol
+    same = indistinguishable(jb, jv, err, 0.0, same_j2)  # certification's tie rule, landing by landing
     med = lambda x: float(np.median(x)) if x.size else None  # noqa: E731
     return {"n": int(len(m)), "same_j2": float(same_j2), "n_same_optimum": int(same.sum()),
             "same_optimum_includes_mesh_error": ecol is not None,
