@@ -45,21 +45,21 @@ def spread(df: pd.DataFrame, threshold: float) -> pd.DataFrame:
     uncertain already."""
     rows = []
     for _, r in df[df["certified"].astype(bool) & df["included"].astype(bool)].iterrows():
-        sols = [s for s in parse_certify(r["attempts"])[0].values() if s["status"] in OK_STATUS]
-        if len(sols) < 2:
-            continue
-        j2 = np.array([float(s["j2"]) for s in sols])
-        peak = np.array([max(float(s["peak_acl_r"]), float(s["peak_acl_l"])) for s in sols])
-        rep = abs(float(r["objective_error"])) if "objective_error" in r and np.isfinite(r["objective_error"]) else 0.0
-        own = np.array([float(s.get("j2_error", np.nan)) for s in sols])
-        errs = np.where(np.isfinite(own), np.abs(own), rep)
-        lo = int(np.argmin(j2))
-        close = np.array([indistinguishable(j2[lo], j2[k], errs[lo], errs[k]) for k in range(len(sols))])
-        err = float(errs[lo])
-        prone = peak[close] > threshold
         named = parse_certify(r["attempts"])[0]
         cands = {n: (s["status"], float(s["j2"]), max(float(s["peak_acl_r"]), float(s["peak_acl_l"])),
-                     float(s.get("j2_error", np.nan))) for n, s in named.items()}
+                     float(s.get("j2_error", np.nan))) for n, s in named.items()}  # as certification's choose
+        sols = [c for c in cands.values() if c[0] in OK_STATUS]
+        if len(sols) < 2:
+            continue
+        j2 = np.array([c[1] for c in sols])
+        peak = np.array([c[2] for c in sols])
+        rep = abs(float(r["objective_error"])) if "objective_error" in r and np.isfinite(r["objective_error"]) else 0.0
+        own = np.array([c[3] for c in sols])
+        errs = np.where(np.isfinite(own), np.abs(own), rep)
+        lo = int(np.argmin(j2))
+        close = indistinguishable(j2[lo], j2, errs[lo], errs)
+        err = float(errs[lo])
+        prone = peak[close] > threshold
         rows.append({"index": int(r["index"]), "n_solutions": len(sols), "n_indistinguishable": int(close.sum()),
                      "tie_with_mesh_error": bool(choose(cands, threshold).tie),
                      "tie_tolerance_only": bool(choose(cands, threshold, mesh_error=False).tie),

@@ -195,7 +195,8 @@ def test_a_certified_landing_without_its_branch_entry_is_refused(tmp_path):
 # ----------------------------------------------------------------------------- run_certify
 PEAKS = {0: 2100.0, 1: 500.0, 2: 1700.0, 3: 9000.0, 4: 2400.0}  # N, the study path's deciding peaks
 BAND = [0.8, 1.25]  # landings 0, 2 and 4 are in it
-CERT = {"enabled": True, "band": BAND, "uncertain": True, "starts": ["reference", "adaptive"], "threshold": T}
+CERT = {"enabled": True, "band": BAND, "uncertain": True, "tie_mesh_error": True, "starts": ["reference", "adaptive"],
+        "threshold": T}
 
 
 class _Problem:

@@ -217,7 +217,7 @@ def run_certify(shard_h5: str | os.PathLike, out_h5: str | os.PathLike, referenc
     landings as one run straight through (tested).
     Returns {index: Choice} of the certified landings."""
     thr, band, unc = float(certify["threshold"]), list(certify["band"]), bool(certify["uncertain"])
-    tie_err = bool(certify.get("tie_mesh_error", True))
+    tie_err = bool(certify["tie_mesh_error"])
     prov_in = read_provenance(shard_h5)
     if prov_in.get("config_hash") != config_hash(cfg):
         raise ValueError(f"{shard_h5}: config_hash {prov_in.get('config_hash')} is not that of this study's solves "

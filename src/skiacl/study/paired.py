@@ -205,12 +205,11 @@ def same_optimum(base: pd.DataFrame, variant: pd.DataFrame, same_j2: float = SAM
            if ecol else np.zeros(len(m)))
     rel = (jv - jb) / np.abs(jb)
     dp = np.abs(m["peak_acl_max_v"].to_numpy(float) - m["peak_acl_max_b"].to_numpy(float))
-    tol = same_j2 + err / np.abs(jb)
     same = indistinguishable(jb, jv, err, 0.0, same_j2)  # certification's tie rule, landing by landing
     med = lambda x: float(np.median(x)) if x.size else None  # noqa: E731
     return {"n": int(len(m)), "same_j2": float(same_j2), "n_same_optimum": int(same.sum()),
             "same_optimum_includes_mesh_error": ecol is not None,
-            "n_variant_lower_j2": int((rel < -tol).sum()), "n_base_lower_j2": int((rel > tol).sum()),
+            "n_variant_lower_j2": int((~same & (jv < jb)).sum()), "n_base_lower_j2": int((~same & (jv > jb)).sum()),
             "same_optimum_indices": m.loc[same, "index"].astype(int).tolist(),
             "median_abs_rel_j2_difference": med(np.abs(rel)),
             "max_abs_rel_j2_difference": float(np.max(np.abs(rel))) if rel.size else None,
