@@ -403,3 +403,94 @@ def test_canonical_json_and_hash():
 def test_model_hash_tracks_overrides():
     assert config_hash(load_model_params()) == config_hash(load_model_params())
     assert config_hash(load_model_params()) != config_hash(load_model_params(overrides={"snow.friction": 0.06}))
+
+
+# ------------------------------------------------------------------------------------------------
+# The study config: refinement levels and the C compiler, refused when the config is parsed
+# (issue 34 item 6); the same checks run in `snakemake -n` (common.smk calls check_study_values)
+# ------------------------------------------------------------------------------------------------
+PARSE_REFUSALS = [
+    # levels that get coarser
+    ("ocp:\n  refinement: {fine_steps: [0.0025, 0.005]}\n",
+     "ocp.refinement.fine_steps", "[0.0025, 0.005]", "expected strictly decreasing steps"),
+    # a level coarser than the study mesh
+    ("ocp:\n  mesh_step: 0.02\n  refinement: {enabled: true, fine_steps: [0.05]}\n",
+     "ocp.refinement.fine_steps", "[0.05]",
+     "expected each step to be ocp.mesh_step = 0.02 halved a whole number (>= 1) of times"),
+    # a level equal to the study mesh (zero halvings)
+    ("ocp:\n  mesh_step: 0.02\n  refinement: {enabled: true, fine_steps: [0.02, 0.01]}\n",
+     "ocp.refinement.fine_steps", "[0.02, 0.01]",
+     "expected each step to be ocp.mesh_step = 0.02 halved a whole number (>= 1) of times (0.01, 0.005, "
+     "0.0025, ...); 0.02 is not"),
+    # a level that is not a halving of the mesh step
+    ("ocp:\n  refinement: {enabled: true, fine_steps: [0.004]}\n",
+     "ocp.refinement.fine_steps", "[0.004]",
+     "expected each step to be ocp.mesh_step = 0.02 (config/config.yaml) halved"),
+    # the mesh step changed under the default levels: told from the mesh step
+    ("ocp:\n  mesh_step: 0.03\n  refinement: {enabled: true}\n",
+     "ocp.mesh_step", "0.03", "expected a mesh step that halves a whole number (>= 1) of times to each of "
+                              "ocp.refinement.fine_steps = [0.005, 0.0025] (default)"),
+    # a compiler that does not exist, with compiled derivatives (the default)
+    ("ocp:\n  codegen: {compiler: /nonexistent/gcc}\n",
+     "ocp.codegen.compiler", "'/nonexistent/gcc'",
+     "expected an executable C compiler (a path to an executable file, or a command on PATH) for "
+     "ocp.derivatives = 'compiled' (default)"),
+    ("ocp:\n  derivatives: compiled\n  codegen: {compiler: no-such-cc-skiacl}\n",
+     "ocp.codegen.compiler", "'no-such-cc-skiacl'", "expected an executable C compiler"),
+    # in a sweep variant
+    ("sweep:\n  fine:\n    ocp: {refinement: {enabled: true, fine_steps: [0.005, 0.005]}}\n",
+     "sweep.fine.ocp.refinement.fine_steps", "[0.005, 0.005]", "expected strictly decreasing steps"),
+]
+
+
+@pytest.mark.parametrize("text,key,value,expected", PARSE_REFUSALS)
+def test_study_config_refused_at_parse_time(tmp_path, monkeypatch, text, key, value, expected):
+    """Each bad file is refused by load_workflow_config (merged over config/config.yaml), one line
+    naming the file, the key, its value and what was expected."""
+    from skiacl.config import load_workflow_config
+    monkeypatch.chdir(REPO_ROOT)
+    f = tmp_path / "bad.yaml"
+    f.write_text(text, encoding="utf-8")
+    with pytest.raises(ConfigError) as info:
+        load_workflow_config([f])
+    lines = [p for p in info.value.problems if f"{key} = {value}: " in p]
+    assert len(lines) == 1, info.value.problems
+    assert lines[0].startswith(f"{f}: {key} = {value}: {expected}"), lines[0]
+
+
+def test_non_executable_compiler_file_refused(tmp_path, monkeypatch):
+    """A compiler path that is a file but not executable is refused like a missing one."""
+    from skiacl.config import load_workflow_config
+    monkeypatch.chdir(REPO_ROOT)
+    cc = tmp_path / "gcc"
+    cc.write_text("#!/bin/sh\n")
+    cc.chmod(0o644)
+    f = tmp_path / "bad.yaml"
+    f.write_text(f"ocp:\n  codegen: {{compiler: {cc}}}\n", encoding="utf-8")
+    with pytest.raises(ConfigError, match=re.escape(f"{f}: ocp.codegen.compiler = '{cc}': expected an executable")):
+        load_workflow_config([f])
+
+
+@pytest.mark.parametrize("text", [
+    "ocp:\n  mesh_step: 0.02\n  refinement: {enabled: true, fine_steps: [0.01, 0.005, 0.0025, 0.00125]}\n",
+    "ocp:\n  mesh_step: 0.015\n  refinement: {enabled: true, fine_steps: [0.0075, 0.00375]}\n",
+    "ocp:\n  mesh_step: 0.01\n",                              # the default levels 5 and 2.5 ms halve 10 ms
+    "ocp:\n  mesh_step: 0.03\n  refinement: {enabled: false}\n",  # levels not used: not checked
+    "ocp:\n  derivatives: sx\n  codegen: {compiler: /nonexistent/gcc}\n",  # no compiler needed
+])
+def test_study_config_consistent_levels_and_compiler_pass(tmp_path, monkeypatch, text):
+    from skiacl.config import load_workflow_config
+    monkeypatch.chdir(REPO_ROOT)
+    f = tmp_path / "ok.yaml"
+    f.write_text(text, encoding="utf-8")
+    assert load_workflow_config([f])["ocp"]["refinement"]["fine_steps"]
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in (REPO_ROOT / "config").glob("*.yaml")
+                                        if p.name != "model.yaml"))
+def test_shipped_study_configs_pass(monkeypatch, name):
+    """Every shipped study config (merged over config/config.yaml, as --configfile is) passes."""
+    from skiacl.config import load_workflow_config
+    monkeypatch.chdir(REPO_ROOT)
+    cfg = load_workflow_config([REPO_ROOT / "config" / name])
+    assert cfg["ocp"]["mesh_step"] > 0

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -162,6 +163,62 @@ def _band_problem(band: _Setting, source_name: str) -> str | None:
             "(ratios of the deciding peak to the threshold: the band must hold the threshold)")
 
 
+def _decreasing_problem(fine: _Setting, source_name: str) -> str | None:
+    """The problem line when ``ocp.refinement.fine_steps`` is not strictly decreasing (each level
+    finer than the one before; :class:`skiacl.ocp.refine.RefinementSettings` refuses it too)."""
+    v = fine.value
+    if not (isinstance(v, list) and all(_is_number(x) for x in v)):
+        return None
+    if all(a > b for a, b in zip(v, v[1:])):
+        return None
+    return (f"{fine.where or source_name}: {fine.key} = {v!r}: expected strictly decreasing steps "
+            "(each refinement level finer than the one before)")
+
+
+def _is_halving(h: float, fine: float) -> bool:
+    """Whether ``fine`` is ``h`` halved a whole number m >= 1 of times (the tolerances of
+    ``skiacl.ocp.refine._halvings``, which refuses the same steps when OP_per is built)."""
+    m = math.log2(h / fine)
+    return m >= 1 - 1e-9 and abs(m - round(m)) <= 1e-6
+
+
+def _halving_problem(fine: _Setting, mesh: _Setting, enabled: _Setting, source_name: str) -> str | None:
+    """The problem line when refinement is enabled and a level of ``ocp.refinement.fine_steps`` is
+    not ``ocp.mesh_step`` halved a whole number (>= 1) of times (told from the key set last)."""
+    v, h = fine.value, mesh.value
+    if enabled.value is not True or not (_is_number(h) and h > 0 and isinstance(v, list)):
+        return None
+    bad = [x for x in v if _is_number(x) and x > 0 and not _is_halving(float(h), float(x))]
+    if not bad:
+        return None
+    halves = ", ".join(f"{h / 2 ** m:g}" for m in (1, 2, 3))
+    steps = "step" if len(bad) == 1 else "steps"
+    which = f"{', '.join(f'{x!r}' for x in bad)} {'is' if len(bad) == 1 else 'are'} not"
+    if fine.rank >= mesh.rank:
+        where = fine.where or source_name
+        line = (f"{where}: {fine.key} = {v!r}: expected each step to be {_named(mesh, where)} halved a "
+                f"whole number (>= 1) of times ({halves}, ...); {which}")
+    else:
+        where = mesh.where or source_name
+        line = (f"{where}: {mesh.key} = {h!r}: expected a mesh step that halves a whole number (>= 1) of "
+                f"times to each of {_named(fine, where)}; the refinement {steps} {which}")
+    if enabled.key.startswith("sweep."):
+        line += f" (refinement enabled by {_named(enabled, where)})"
+    return line
+
+
+def _compiler_problem(compiler: _Setting, derivatives: _Setting, source_name: str) -> str | None:
+    """The problem line when ``ocp.derivatives`` is "compiled" and ``ocp.codegen.compiler`` is
+    neither an executable file nor a command on PATH (``shutil.which``)."""
+    cc = compiler.value
+    if derivatives.value != "compiled" or not isinstance(cc, str) or not cc or shutil.which(cc) is not None:
+        return None
+    where = (compiler if compiler.rank >= derivatives.rank else derivatives).where or source_name
+    return (f"{where}: {compiler.key} = {cc!r}: expected an executable C compiler (a path to an "
+            f"executable file, or a command on PATH) for {_named(derivatives, where)}; install one, "
+            "name it here, or set ocp.derivatives: sx")
+
+
 def _scope_problems(get: Callable[[tuple], _Setting], schema: dict, source_name: str) -> list[tuple[str, tuple[_Setting, ...]]]:
     """Contradictory keys of one variant's config, each with the settings it involves;
     ``get(path)`` gives the :class:`_Setting` of a key path."""
@@ -169,6 +226,8 @@ def _scope_problems(get: Callable[[tuple], _Setting], schema: dict, source_name:
     fine, coarse = get(("ocp", "mesh_fine_step")), get(("ocp", "mesh_step"))
     n, size = get(("study", "n")), get(("study", "shard_size"))
     band = get(("study", "certify", "band"))
+    levels, enabled = get(("ocp", "refinement", "fine_steps")), get(("ocp", "refinement", "enabled"))
+    compiler, derivatives = get(("ocp", "codegen", "compiler")), get(("ocp", "derivatives"))
     limit = schema["properties"]["study"]["properties"]["shard_size"].get("x-max-shard-jobs")
     found = [
         (_compare(min_step, "<=", initial, source_name), (min_step, initial)),
@@ -176,6 +235,9 @@ def _scope_problems(get: Callable[[tuple], _Setting], schema: dict, source_name:
                   "with a smaller step (any smaller step: it need not divide the mesh step)"), (fine, coarse)),
         (_shard_jobs(n, size, int(limit), source_name) if limit is not None else None, (n, size)),
         (_band_problem(band, source_name), (band,)),
+        (_decreasing_problem(levels, source_name), (levels,)),
+        (_halving_problem(levels, coarse, enabled, source_name), (levels, coarse, enabled)),
+        (_compiler_problem(compiler, derivatives, source_name), (compiler, derivatives)),
     ]
     return [(line, keys) for line, keys in found if line]
 
@@ -186,7 +248,9 @@ def cross_key_problems(cfg: Any, source_name: str, files: Sequence[str | os.Path
     sweep variant (its ``ocp``/``study`` merged over the base's): ``ocp.continuation.min_step``
     above ``initial_step``, ``ocp.mesh_fine_step`` not below ``ocp.mesh_step``, more shard jobs
     (ceil(n / shard_size)) than the schema's ``x-max-shard-jobs``, a ``study.certify.band`` that
-    does not hold the threshold. Each line names both keys and
+    does not hold the threshold, ``ocp.refinement.fine_steps`` that do not strictly decrease or
+    (refinement enabled) are not ``ocp.mesh_step`` halved a whole number (>= 1) of times, an
+    ``ocp.codegen.compiler`` that is no executable (``ocp.derivatives: compiled``). Each line names both keys and
     values and the file that sets them (``files``: the config files merged into ``cfg``, in order)."""
     if not isinstance(cfg, dict):
         return []
