@@ -494,3 +494,27 @@ def test_shipped_study_configs_pass(monkeypatch, name):
     monkeypatch.chdir(REPO_ROOT)
     cfg = load_workflow_config([REPO_ROOT / "config" / name])
     assert cfg["ocp"]["mesh_step"] > 0
+
+
+# ------------------------------------------------------------------------------------------------
+# One YAML reader: libyaml's C loader where PyYAML has it, the same trees as the Python one
+# ------------------------------------------------------------------------------------------------
+def test_load_yaml_uses_the_c_loader_with_the_same_rules(tmp_path):
+    from skiacl.config.yamlio import parse_yaml, strict_loader
+    if getattr(yaml, "__with_libyaml__", False):
+        assert issubclass(strict_loader(), yaml.CSafeLoader)
+    loaders = [strict_loader(yaml.SafeLoader)] + ([strict_loader(yaml.CSafeLoader)]
+                                                   if hasattr(yaml, "CSafeLoader") else [])
+    shipped = sorted((REPO_ROOT / "config").rglob("*.yaml")) + sorted((REPO_ROOT / "profiles").rglob("*.yaml"))
+    assert len(shipped) >= 8
+    for path in shipped:
+        text = path.read_text(encoding="utf-8")
+        trees = [parse_yaml(text, loader) for loader in loaders]
+        assert all(t == trees[0] for t in trees), path
+        assert load_yaml(path) == trees[0]
+    for loader in loaders:
+        assert parse_yaml("a: 3.0e4\nb: 1e-3\nc: '1e4'\n", loader) == {"a": 30000.0, "b": 0.001, "c": "1e4"}
+        with pytest.raises(yaml.YAMLError, match="found duplicate key 'a' \\(first at line 1\\)"):
+            parse_yaml("a: 1\nb: 2\na: 3\n", loader)
+    # the base SafeLoader is not changed by the strict loaders' float resolver
+    assert yaml.load("a: 3.0e4\n", Loader=yaml.SafeLoader) == {"a": "3.0e4"}  # noqa: S506
