@@ -22,21 +22,53 @@ import matplotlib
 matplotlib.use("Agg")
 
 import numpy as np  # noqa: E402
-import seaborn as sns  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from ..fileio import atomic_path  # noqa: E402
 
-__all__ = ["RIGHT", "LEFT", "TRUNK", "style", "note", "save_figure", "finish", "rot", "named"]
+__all__ = ["RIGHT", "LEFT", "TRUNK", "TICKS_STYLE", "style", "despine", "palette", "note", "save_figure",
+           "finish", "rot", "named"]
 
 RIGHT = "#D55E00"
 LEFT = "#0072B2"
 TRUNK = "#333333"
 
+#: seaborn 0.13's ``axes_style("ticks")``, as matplotlib rc parameters, without its
+#: ``image.cmap: rocket`` (a colormap that exists only once seaborn is imported; no figure maps
+#: colours through the default colormap). Written out so that drawing a figure does not import
+#: seaborn, which imports scipy.stats (about 1 s per figure job); tests/test_job_imports.py checks
+#: it against the installed seaborn.
+TICKS_STYLE = {
+    "figure.facecolor": "white", "axes.labelcolor": ".15", "xtick.direction": "out", "ytick.direction": "out",
+    "xtick.color": ".15", "ytick.color": ".15", "axes.axisbelow": True, "grid.linestyle": "-", "text.color": ".15",
+    "font.family": ["sans-serif"],
+    "font.sans-serif": ["Arial", "DejaVu Sans", "Liberation Sans", "Bitstream Vera Sans", "sans-serif"],
+    "lines.solid_capstyle": "round", "patch.edgecolor": "w", "patch.force_edgecolor": True,
+    "xtick.top": False, "ytick.right": False, "axes.grid": False, "axes.facecolor": "white", "axes.edgecolor": ".15",
+    "grid.color": ".8", "axes.spines.left": True, "axes.spines.bottom": True, "axes.spines.right": True,
+    "axes.spines.top": True, "xtick.bottom": True, "ytick.left": True,
+}
+
 
 def style():
-    """The style context every figure is drawn in (seaborn ``ticks``)."""
-    return sns.axes_style("ticks")
+    """The style context every figure is drawn in (seaborn's ``ticks``: :data:`TICKS_STYLE`)."""
+    return matplotlib.rc_context(TICKS_STYLE)
+
+
+def despine(fig: Figure) -> None:
+    """Hide the top and right spines of every axes of ``fig`` (``seaborn.despine(fig=fig)``)."""
+    for ax in fig.axes:
+        for side, visible in (("top", False), ("right", False), ("left", True), ("bottom", True)):
+            ax.spines[side].set_visible(visible)
+
+
+def palette(name: str, n: int) -> list[tuple[float, float, float]]:
+    """The first ``n`` RGB colours of matplotlib's qualitative colormap ``name`` (e.g. "Dark2",
+    8 colours), as ``seaborn.color_palette(name, n)`` gives them for ``n`` up to its size."""
+    colors = matplotlib.colormaps[name].colors
+    if n > len(colors):
+        raise ValueError(f"palette {name!r} has {len(colors)} colours, asked for {n}")
+    return [tuple(float(x) for x in c[:3]) for c in colors[:n]]
 
 
 def note(fig: Figure, caption_note: str, fontsize: float = 6, color: str = "0.35") -> None:

@@ -6,10 +6,9 @@ import os
 from typing import Sequence
 
 import numpy as np
-import seaborn as sns
 from matplotlib.figure import Figure
 
-from .kit import LEFT, RIGHT, finish, named, rot, style
+from .kit import LEFT, RIGHT, despine, finish, named, palette, rot, style
 from .skier import MUSCLES, draw_skier, draw_snow, muscle_paths
 
 __all__ = ["fig_model"]
@@ -48,7 +47,7 @@ def fig_model(points: np.ndarray, point_names: Sequence[str], slope_deg: float, 
         seg_handles, _ = ax.get_legend_handles_labels()
         mus_handles = []
         if muscles:
-            pal = sns.color_palette("Dark2", len(MUSCLES))
+            pal = palette("Dark2", len(MUSCLES))
             for (name, path), col in zip(muscle_paths(pts, "r").items(), pal):
                 arr = np.array(path) @ R.T
                 h, = ax.plot(arr[:, 0], arr[:, 1], color=col, lw=1.5, alpha=0.95, zorder=7,
@@ -66,5 +65,5 @@ def fig_model(points: np.ndarray, point_names: Sequence[str], slope_deg: float, 
             ax.add_artist(leg1)
             ax.legend(handles=mus_handles, fontsize=6.5, loc="lower left", bbox_to_anchor=(1.01, 0.0),
                       frameon=False, title="right-leg muscles\n(schematic lines)", title_fontsize=6.5)
-        sns.despine(fig=fig)
+        despine(fig)
     return finish(fig, caption_note, out)

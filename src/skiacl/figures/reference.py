@@ -6,11 +6,10 @@ import os
 from typing import Sequence
 
 import numpy as np
-import seaborn as sns
 from matplotlib.figure import Figure
 
 from ..ocp.analysis import landing_peaks as ocp_landing_peaks
-from .kit import LEFT, RIGHT, finish, style
+from .kit import LEFT, RIGHT, despine, finish, style
 
 __all__ = ["landing_peaks", "fig_reference_acl"]
 
@@ -80,5 +79,5 @@ def fig_reference_acl(t: np.ndarray, acl: np.ndarray, igc_time: float, acl_thres
         fig.legend(*ax.get_legend_handles_labels(), fontsize=7, frameon=False, loc="lower left", ncol=3,
                    bbox_to_anchor=(0.0, 0.0))
         ax.set_title("Reference landing", fontsize=10)
-        sns.despine(fig=fig)
+        despine(fig)
     return finish(fig, caption_note, out, bottom=0.17)

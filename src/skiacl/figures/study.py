@@ -10,12 +10,11 @@ import matplotlib.lines
 import matplotlib.patches
 import numpy as np
 import pandas as pd
-import seaborn as sns
 from matplotlib.figure import Figure
 
 from ..ocp.records import OK_STATUS
 from ..study.stats import posture_variables
-from .kit import LEFT, RIGHT, finish, named, rot, style
+from .kit import LEFT, RIGHT, despine, finish, named, rot, style
 from .skier import draw_skier, draw_snow
 
 __all__ = ["fig_peak_histograms", "knee_count_bounds", "fig_posture_boxplots", "fig_medoid_stick_figures", "fig_sweep"]
@@ -39,6 +38,7 @@ def fig_peak_histograms(df: pd.DataFrame, acl_threshold_n: float, *, caption_not
     if hi <= lo:
         lo, hi = lo - 1.0, hi + 1.0
     edges = np.linspace(lo, hi + 1e-9 * abs(hi), int(bins) + 1)
+    import seaborn as sns  # here only: seaborn imports scipy.stats (about 1 s), and no other figure needs it
     with style():
         fig = Figure(figsize=(7.0, 3.0), constrained_layout=True)
         axes = fig.subplots(1, 2, sharex=True, sharey=True)
@@ -58,7 +58,7 @@ def fig_peak_histograms(df: pd.DataFrame, acl_threshold_n: float, *, caption_not
             ax.set_title(title, fontsize=10)
             ax.set_xlabel("Peak ACL force (N)")
             ax.set_ylabel("Landings")
-        sns.despine(fig=fig)
+        despine(fig)
     return finish(fig, caption_note, out)
 
 
@@ -132,7 +132,7 @@ def fig_posture_boxplots(df: pd.DataFrame, *, caption_note: str, out: str | os.P
                                                    mew=0.6, label="numerically uncertain (class could flip)"))
         # below the panels, in the strip finish reserves: never on the data
         fig.legend(handles=handles, fontsize=7, frameon=False, loc="lower left", ncol=2, bbox_to_anchor=(0.0, 0.0))
-        sns.despine(fig=fig)
+        despine(fig)
     return finish(fig, caption_note, out, bottom=0.08)
 
 
@@ -200,7 +200,7 @@ def fig_medoid_stick_figures(panels: Mapping[str, Mapping | None], point_names: 
         if keep:
             fig.legend([found[k] for k in keep], keep, loc="lower left", fontsize=6.5, frameon=False, ncol=2,
                        bbox_to_anchor=(0.0, 0.0))
-        sns.despine(fig=fig)
+        despine(fig)
     return finish(fig, caption_note, out, bottom=0.09)
 
 
@@ -253,5 +253,5 @@ def fig_sweep(table: pd.DataFrame, *, caption_note: str, out: str | os.PathLike 
         ax.set_ylim(-0.7, len(tab) - 0.3)
         if ok.any():
             ax.legend(loc="lower right", fontsize=7, frameon=False)
-        sns.despine(fig=fig)
+        despine(fig)
     return finish(fig, caption_note, out)
