@@ -22,6 +22,7 @@ the measured class changes it holds, and a bootstrap interval of its edges (land
 
     python bench/certify_band.py solve --study results/base [--sample 60] [--part 0/2]
     python bench/certify_band.py report --study results/base [--out bench/results/certify_band.json]
+    python bench/certify_band.py sides      # side-specific band from that report (no solve)
 
 Records are appended one line per landing to ``--records`` (default
 ``bench/results/certify_band.jsonl``) as each finishes; a rerun solves only the missing landings,
@@ -265,6 +266,48 @@ def report(study: Path, size: int, records: Path) -> dict:
     return out
 
 
+def sides(report_json: Path) -> dict:
+    """The side-specific band from a report's records (no solve): the 0.99 regression quantiles
+    of the rise (P_lowest - P_branch > 0) and of the fall, each on P_branch (a, b >= 0). A landing
+    below T changes class only by rising, rise <= a_up + b_up P, so the band's lower edge is
+    (T - a_up) / (1 + b_up); one above only by falling, so its upper edge is
+    (T + a_down) / (1 - b_down). Bootstrap interval of both edges (landings resampled)."""
+    from skiacl.config.provenance import package_versions
+    rep = json.loads(Path(report_json).read_text())
+    T = float(rep["threshold_n"])
+    cmp_ = [r for r in rep["records"] if r["compared"]]
+    p = np.array([r["peak_branch"] for r in cmp_])
+    d = np.array([r["delta"] for r in cmp_])
+
+    def edges(pp, dd):
+        ua, ub = envelope(pp, np.maximum(dd, 0.0))
+        da, db = envelope(pp, np.maximum(-dd, 0.0))
+        return (ua, ub, da, db), max(0.0, (T - ua) / (T * (1.0 + ub))), \
+            ((T + da) / (T * (1.0 - db)) if db < 1.0 else float("inf"))
+
+    (ua, ub, da, db), lo, hi = edges(p, d)
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+    boot = []
+    for _ in range(BOOTSTRAP):
+        k = rng.integers(0, len(p), len(p))
+        boot.append(edges(p[k], d[k])[1:])
+    boot = np.array(boot)
+    fin = boot[:, 1][np.isfinite(boot[:, 1])]
+    changes = [r for r in cmp_ if r["class_changed"]]
+    held = [r["index"] for r in changes if lo <= r["ratio_to_threshold"] <= hi]
+    return {"benchmark": "certify_band_sides", "from": str(report_json), "threshold_n": T, "n_compared": len(cmp_),
+            "rise": {"a_n": ua, "b": ub, "max_n": float(np.max(np.maximum(d, 0)))},
+            "fall": {"a_n": da, "b": db, "max_n": float(np.max(np.maximum(-d, 0)))},
+            "band": [lo, hi], "band_rounded_outwards": [float(np.floor(lo * 100) / 100), float(np.ceil(hi * 100) / 100)],
+            "symmetric_band": rep["band"], "band_holds_class_changes": f"{len(held)} of {len(changes)}",
+            "share_in_band": float(np.mean((p >= lo * T) & (p <= hi * T))),
+            "share_in_symmetric_band": float(np.mean((p >= rep["band"][0] * T) & (p <= rep["band"][1] * T))),
+            "band_edges_bootstrap_90pct": {"lo": [float(np.percentile(boot[:, 0], 5)), float(np.percentile(boot[:, 0], 95))],
+                                           "hi": [float(np.percentile(fin, 5)), float(np.percentile(fin, 95))]
+                                           if fin.size else [float("inf")] * 2, "resamples": BOOTSTRAP},
+            "versions": package_versions()}
+
+
 def figure(out: dict, path: Path) -> None:
     """The peak change against the study path's peak: every compared landing (class changes
     marked), the fitted envelope +-(a + b P) and the band (PNG)."""
@@ -298,7 +341,7 @@ def figure(out: dict, path: Path) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("what", choices=["solve", "report"])
+    ap.add_argument("what", choices=["solve", "report", "sides"])
     ap.add_argument("--study", type=Path, default=REPO / "results" / "base", help="a study's results directory")
     ap.add_argument("--sample", type=int, default=60, help="landings in the sample (the audit's rule)")
     ap.add_argument("--part", default="0/1", help="K/M: solve every M-th landing of the sample from the K-th")
@@ -310,6 +353,12 @@ def main() -> None:
         if not 0 <= k < m:
             raise SystemExit(f"--part {args.part}: expected K/M with 0 <= K < M")
         solve(args.study, args.sample, (k, m), args.records)
+    elif args.what == "sides":  # from the committed report's records, no solve
+        out = sides(args.out)
+        dest = args.out.with_name(args.out.stem + "_sides.json")
+        print(json.dumps(out, indent=2, default=str))
+        save_json(out, dest)
+        print(f"wrote {dest}")
     else:
         out = report(args.study, args.sample, args.records)
         print(json.dumps({k: v for k, v in out.items() if k != "records"}, indent=2, default=str))

@@ -13,6 +13,10 @@ ocp:
   mesh_fine_step: null
   reference_before_touchdown: 0.15
   reference_after_touchdown: 0.4
+  # the mesh-error envelopes (ocp.refinement.envelope) were measured on the default 20 ms mesh's
+  # levels; on this mesh every landing is refined to the end until they are refit
+  # (bench/refine_envelope.py on a study of this mesh)
+  refinement: {envelope: {enabled: false}}
 
 study:
   n: 1000

@@ -14,7 +14,9 @@ ocp:
   ipopt_warm: {max_iter: 300}
   # one impact-refinement level (10 ms on the window around each landing's IGC): exercises the
   # refined store, the numerical error bars and their shard invariance at little cost
-  refinement: {enabled: true, fine_steps: [0.01]}
+  # (the mesh-error envelopes that settle landings early were measured for the default mesh's
+  # levels, not this one: off; tests/test_envelope.py tests them)
+  refinement: {enabled: true, fine_steps: [0.01], envelope: {enabled: false}}
 
 study:
   n: 3

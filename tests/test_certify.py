@@ -196,7 +196,7 @@ def test_a_certified_landing_without_its_branch_entry_is_refused(tmp_path):
 PEAKS = {0: 2100.0, 1: 500.0, 2: 1700.0, 3: 9000.0, 4: 2400.0}  # N, the study path's deciding peaks
 BAND = [0.8, 1.25]  # landings 0, 2 and 4 are in it
 CERT = {"enabled": True, "band": BAND, "uncertain": True, "tie_mesh_error": True, "starts": ["reference", "adaptive"],
-        "threshold": T}
+        "threshold": T, "screen": False, "failed": False}
 
 
 class _Problem:
@@ -211,12 +211,15 @@ class _Auditor:
     on even landings; on odd ones no start is lower (the branch stays)."""
 
     calls: list = []
+    fail: set = set()  # landings no start solves
 
     def __init__(self, model, ref, s, starts, base=None, log=None):
         self.starts = list(starts)
 
-    def solve_results(self, eps, index=-1, starts=None):
+    def solve_results(self, eps, index=-1, starts=None, settle=None):
         _Auditor.calls.append((index, tuple(starts or self.starts)))
+        if index in _Auditor.fail:
+            return {st: fake_result(index, failed=True) for st in (starts or self.starts)}
         f = 0.8 if index % 2 == 0 else 1.1
         return {st: landing(index, PEAKS[index] / 2, (0.1 + 0.01 * index) * (f if st == "reference" else 1.2))
                 for st in (starts or self.starts)}
@@ -241,7 +244,7 @@ def fake_solves(monkeypatch, tmp_path):
     monkeypatch.setattr(montecarlo, "perturbed_problem", problem)
     monkeypatch.setattr(montecarlo, "perturbations_for", lambda csv, a, b, *r: np.zeros((b - a, 7)))
     monkeypatch.setattr(montecarlo, "Auditor", _Auditor)
-    _Auditor.calls, _Problem.built = [], 0
+    _Auditor.calls, _Auditor.fail, _Problem.built = [], set(), 0
     ref = tmp_path / "reference.h5"
     ref.write_bytes(b"stand-in reference")
     return ref
@@ -280,6 +283,32 @@ def test_run_certify_keeps_the_branch_when_no_start_is_lower(fake_solves, tmp_pa
     assert df.loc[1, "certified"] and df.loc[1, "peak_acl_r"] == 500.0 and df.loc[1, "objective"] == 0.11
     assert parse_certify(df.loc[1, "attempts"])[1] == "branch"
     assert df.loc[1, "iterations"] == 150
+
+
+def test_run_certify_solves_failed_landings_from_the_starts(fake_solves, tmp_path, monkeypatch):
+    """study.certify.failed: a failed landing is solved from the starts; a start's converged
+    solution replaces it (here landing 3); one no start solves (landing 1) stays failed, with its
+    diagnosis (``failure:<cause>:<why>``) in its attempts."""
+    from skiacl.config import config_hash
+    cfg = _cfg()
+    res = [landing(i, PEAKS[i], 0.1 + 0.01 * i, status="failed" if i in (1, 3) else "converged") for i in range(5)]
+    shard = write_shard(tmp_path / "shard.h5", res, {**PROV, "config_hash": config_hash(cfg)}, index_range=(0, 5))
+    _Auditor.fail = {1}
+    monkeypatch.setattr(montecarlo, "_failure_entry", lambda problem, eps, solved: "failure:task constraint:by hand")
+    montecarlo.run_certify(shard, tmp_path / "cert.h5", fake_solves, "p.csv", cfg, {**CERT, "failed": True},
+                           log=lambda m: None)
+    assert [i for i, _ in _Auditor.calls] == [0, 1, 2, 3, 4]  # 0, 2, 4 in the band; 1, 3 failed
+    df = read_landings(tmp_path / "cert.h5")
+    assert df.loc[3, "status"] == "converged" and parse_certify(df.loc[3, "attempts"])[1] == "reference"
+    assert df.loc[1, "status"] == "failed" and df.loc[1, "certified"]
+    assert df.loc[1, "attempts"].endswith("failure:task constraint:by hand")
+    from skiacl.jobs.analysis import failure_causes
+    assert failure_causes(df) == [{"index": 1, "return_status": "Infeasible_Problem_Detected",
+                                   "cause": "task constraint", "why": "by hand"}]
+    # without the setting the failed landings are copied as they are
+    _Auditor.calls = []
+    montecarlo.run_certify(shard, tmp_path / "cert2.h5", fake_solves, "p.csv", cfg, CERT, log=lambda m: None)
+    assert [i for i, _ in _Auditor.calls] == [0, 2, 4]
 
 
 def test_run_certify_without_work_builds_nothing_and_copies_the_shard(fake_solves, tmp_path):
@@ -342,13 +371,21 @@ def test_rewrite_shard_replaces_and_updates_rows_and_nothing_else(tmp_path):
 
 
 def test_certify_config_carries_the_threshold_and_the_shard_config_does_not():
+    """The certify jobs depend on the threshold; the shards only through the refinement's stop
+    rule (ocp.refinement.envelope, which settles landings against the threshold and band): without
+    it a threshold variant re-solves nothing."""
     from skiacl.config import load_study_config
     cfg = load_study_config(None)
     on = variants.certify_config(cfg, "m", "v")
     assert on["certify"]["threshold"] == cfg["study"]["threshold"]
     low = copy.deepcopy(cfg)
     low["study"]["threshold"] = 1000.0
-    assert variants.shard_config(cfg, "m", "v") == variants.shard_config(low, "m", "v")  # re-solves nothing
+    assert variants.shard_config(cfg, "m", "v") != variants.shard_config(low, "m", "v")  # the stop rule's
+    no_env = copy.deepcopy(cfg)
+    no_env["ocp"]["refinement"]["envelope"]["enabled"] = False
+    no_env_low = copy.deepcopy(no_env)
+    no_env_low["study"]["threshold"] = 1000.0
+    assert variants.shard_config(no_env, "m", "v") == variants.shard_config(no_env_low, "m", "v")  # re-solves nothing
     assert variants.certify_config(low, "m", "v") != on  # certified again for its threshold
     off = copy.deepcopy(cfg)
     off["study"]["certify"]["enabled"] = False
@@ -381,10 +418,10 @@ def test_an_interrupted_certification_resumes_and_equals_one_run_straight_throug
     straight = [i for i, _ in _Auditor.calls]
 
     class Killed(_Auditor):
-        def solve_results(self, eps, index=-1, starts=None):
+        def solve_results(self, eps, index=-1, starts=None, settle=None):
             if index == 2:
                 raise KeyboardInterrupt("the session ended")
-            return super().solve_results(eps, index, starts)
+            return super().solve_results(eps, index, starts, settle)
 
     cp = tmp_path / "cert.h5.checkpoint.h5"
     monkeypatch.setattr(montecarlo, "Auditor", Killed)

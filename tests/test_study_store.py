@@ -40,7 +40,7 @@ def test_round_trip(tmp_path):
                      [f"igc_{q}" for q in POSTURE] + ["wall_seconds", "attempts"] +
                      ["mesh_levels", "mesh_converged", "peak_error_r", "peak_error_l", "objective_error",
                       "study_mesh_peak_acl_r", "study_mesh_peak_acl_l", "study_mesh_objective",
-                      "certified", "certify_tie"])
+                      "certified", "certify_tie", "error_envelope_level"])
     assert list(df.columns) == expected_cols
     assert not df["certified"].any() and not df["certify_tie"].any()
     assert (df["mesh_levels"] == 0).all() and not df["mesh_converged"].any() and df["peak_error_r"].isna().all()

@@ -342,6 +342,56 @@ properties:
               window); impact = the window around OP_ref's touchdown only, as for a landing.
               [estimate]: with impact, OP_ref refined from 20 and from 10 ms differed by 0.18 in a
               muscle activation at t1 and by 2.5 deg in a joint angle at T
+          envelope:
+            description: >-
+              stop refining a landing after level L when its class is settled within level L's
+              mesh-error envelope (skiacl.ocp.envelope): the interval its deciding peak can still
+              reach by the last level lies entirely below or above the decision band (the
+              certification band with study.certify enabled, else the threshold alone). Its
+              error bar is then the envelope (stored as such, error_envelope_level L), not a
+              measured level change. Makes the shards' solves depend on the threshold and the
+              band (they enter the shards' config hash)
+            type: object
+            additionalProperties: false
+            default: {}
+            properties:
+              enabled: {type: boolean, default: true, description: "settle landings by the envelopes"}
+              levels:
+                description: >-
+                  one envelope per level (0 = the study mesh, 1 = the first refined level, ...):
+                  the peak (N) of that level can still rise by up[0] + up[1] P and fall by
+                  down[0] + down[1] P by the last level, and J2 fall to j2_ratio of its value.
+                  Measured by bench/refine_envelope.py (bench/results/refine_envelope.json): the
+                  0.99 regression quantiles of the rise and fall over both knees of 224 landings
+                  (level 0) and 220 (level 1) refined through every level of this mesh (the
+                  200-landing study of version 0.6 and bench/results/mesh_convergence.jsonl),
+                  rounded outwards (10 N, 0.01); j2_ratio the smallest J2_last / J2_L measured
+                  (branches and certification starts), rounded down to 0.01. They hold for the
+                  20 ms study mesh with fine_steps [0.005, 0.0025] only: refit for another mesh
+                type: array
+                items:
+                  type: object
+                  additionalProperties: false
+                  required: [up, down]
+                  properties:
+                    up: {type: array, items: {type: number, minimum: 0}, minItems: 2, maxItems: 2}
+                    down: {type: array, items: {type: number, minimum: 0}, minItems: 2, maxItems: 2}
+                    j2_ratio: {type: number, exclusiveMinimum: 0, maximum: 1}
+                default:
+                  - {up: [1200.0, 0.13], down: [70.0, 0.53], j2_ratio: 0.61}
+                  - {up: [210.0, 0.02], down: [40.0, 0.24], j2_ratio: 0.91}
+              fitted_for:
+                description: >-
+                  the mesh the levels were measured on (ocp.mesh_step, refinement.fine_steps and
+                  refinement.window): a study on another mesh with the envelope enabled is refused
+                  when the config is read, since its levels' errors are not these
+                type: object
+                additionalProperties: false
+                default: {mesh_step: 0.02, fine_steps: [0.005, 0.0025], window: [0.04, 0.08]}
+                properties:
+                  mesh_step: {type: number, exclusiveMinimum: 0}
+                  fine_steps: {type: array, items: {type: number, exclusiveMinimum: 0}}
+                  window: {type: array, items: {type: number, minimum: 0}, minItems: 2, maxItems: 2}
       derivatives:
         enum: [compiled, sx]
         default: compiled
@@ -476,16 +526,19 @@ properties:
           band:
             description: >-
               [lo, hi]: peak / threshold ratios of the landings certified. Measured by
-              bench/certify_band.py (bench/results/certify_band.json): the 0.99 regression
-              quantile of how far the lowest-J2 start moves the peak, |dP| <= a + b P, gives the
-              peaks that can change class, |P - T| <= a + b P. Default: that band, rounded
-              outwards to 0.01, from the landings measured so far (bench/results/certify_band.json
-              gives their number, the band and its bootstrap interval)
+              bench/certify_band.py on 58 landings (bench/results/certify_band.json), side by
+              side (`certify_band.py sides`, bench/results/certify_band_sides.json): the
+              lowest-J2 start raised the peak by at most 305 N (0.99 regression quantile
+              305 N + 0 P) and lowered it by up to 1066 N (353 N + 0.45 P). A landing below T
+              changes class only by rising, so lo = (T - 305 N) / T = 0.85, taken at its
+              bootstrap 5th percentile 0.82 and rounded down to 0.80; one above only by falling,
+              hi = (T + 353 N) / (0.55 T) = 2.15. The symmetric envelope |dP| <= 353 N + 0.45 P
+              of version 0.8 gave [0.56, 2.15] and certified 52 % of that sample instead of 29 %
             type: array
             items: {type: number, minimum: 0}
             minItems: 2
             maxItems: 2
-            default: [0.56, 2.15]
+            default: [0.80, 2.15]
           uncertain:
             description: "also certify the landings whose class could flip within their mesh error"
             type: boolean
@@ -509,6 +562,22 @@ properties:
             uniqueItems: true
             minItems: 1
             default: [reference, adaptive]
+          screen:
+            description: >-
+              stop refining a start once even the lowest J2 its refinement could still reach
+              (J2 of its level times that level's ocp.refinement.envelope j2_ratio) is above the
+              branch's J2 by more than a tie allows (skiacl.ocp.certify.j2_screen): it can then
+              neither replace the branch nor tie with it. Needs ocp.refinement.envelope
+            type: boolean
+            default: true
+          failed:
+            description: >-
+              also solve a landing whose own solve failed from the starts before it is excluded
+              from the fraction; a start's converged solution is then reported. Those that still
+              fail count in the fraction's numerical bounds, once as not injury prone and once as
+              injury prone
+            type: boolean
+            default: true
       risk:
         description: >-
           the risk model over the perturbation (skiacl.study.risk, rule risk_model): the logistic

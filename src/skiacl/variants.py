@@ -94,6 +94,8 @@ def reference_config(cfg: Mapping, model_hash: str, version: str) -> dict:
     """The config subset OP_ref depends on (the params of the recording and reference rules): the
     ``ocp`` section without the OP_per-only settings (:data:`OP_PER_ONLY`)."""
     ocp = {k: v for k, v in cfg["ocp"].items() if k not in OP_PER_ONLY}
+    if isinstance(ocp.get("refinement"), Mapping):  # the landings' stop rule is not OP_ref's
+        ocp["refinement"] = {k: v for k, v in ocp["refinement"].items() if k not in ("envelope", "decision")}
     return canonical({"model_parameters": cfg["model_parameters"], "model_overrides": cfg["model_overrides"],
                       "model_hash": model_hash, "skiacl_version": version, "recording": cfg["recording"],
                       "ocp": ocp})
@@ -101,14 +103,46 @@ def reference_config(cfg: Mapping, model_hash: str, version: str) -> dict:
 
 def shard_config(cfg: Mapping, model_hash: str, version: str) -> dict:
     """The config subset the OP_per solves depend on: :func:`reference_config` with the whole
-    ``ocp`` section, plus the study's ``n``, ``seed``, ``sd_deg`` and the audit settings. Not the
-    shard size, the threshold, the certification or any figure setting, so changing those
-    re-solves nothing. Its :func:`~skiacl.config.config_hash` is the ``config_hash`` of every
+    ``ocp`` section, plus the study's ``n``, ``seed``, ``sd_deg`` and the audit settings; with
+    ``ocp.refinement.envelope`` enabled also the decision its stop rule settles against
+    (``ocp.refinement.decision``: the threshold, and the certification band when certification is
+    on). Not the shard size or any figure setting, so changing those re-solves nothing. Its :func:`~skiacl.config.config_hash` is the ``config_hash`` of every
     shard and is checked by the merge."""
     out = reference_config(cfg, model_hash, version)
-    out["ocp"] = cfg["ocp"]
+    out["ocp"] = copy.deepcopy(dict(cfg["ocp"]))
     out["study"] = {k: cfg["study"][k] for k in ("n", "seed", "sd_deg", "audit") if k in cfg["study"]}
+    ref = out["ocp"].get("refinement")
+    if isinstance(ref, Mapping) and ref.get("enabled") and (ref.get("envelope") or {}).get("enabled"):
+        check_envelope_mesh(out["ocp"])
+        # the refinement's stop rule settles landings against the threshold or the certification
+        # band (skiacl.ocp.envelope), so the shards' solves depend on both
+        cert = cfg["study"].get("certify") or {}
+        ref["decision"] = {"threshold_n": float(cfg["study"]["threshold"]),
+                           "band": [float(v) for v in cert["band"]] if cert.get("enabled") else None}
     return canonical(out)
+
+
+def check_envelope_mesh(ocp: Mapping) -> None:
+    """Refuse ``ocp.refinement.envelope`` on a mesh other than the one its levels were measured on
+    (``envelope.fitted_for``: the study step, the levels' steps and the window), naming the key."""
+    ref = ocp["refinement"]
+    fit = (ref.get("envelope") or {}).get("fitted_for") or {}
+    have = {"mesh_step": ocp.get("mesh_step"), "fine_steps": ref.get("fine_steps"), "window": ref.get("window")}
+    for k, want in fit.items():
+        got = have.get(k)
+        if got is None or not _close(got, want):
+            key = "ocp.mesh_step" if k == "mesh_step" else f"ocp.refinement.{k}"
+            raise ValueError(f"{key} = {got!r}: ocp.refinement.envelope was measured with {k} {want!r} "
+                             f"(ocp.refinement.envelope.fitted_for); refit it (bench/refine_envelope.py) or set "
+                             f"ocp.refinement.envelope.enabled: false")
+
+
+def _close(a, b) -> bool:
+    """Numbers or equal-length lists of numbers equal to 1e-9 relative."""
+    if isinstance(a, (list, tuple)) or isinstance(b, (list, tuple)):
+        a, b = list(a) if isinstance(a, (list, tuple)) else [a], list(b) if isinstance(b, (list, tuple)) else [b]
+        return len(a) == len(b) and all(_close(x, y) for x, y in zip(a, b))
+    return abs(float(a) - float(b)) <= 1e-9 * max(abs(float(a)), abs(float(b)), 1.0)
 
 
 def certify_config(cfg: Mapping, model_hash: str, version: str, *, shard_hash: str | None = None) -> dict | None:

@@ -237,6 +237,8 @@ def variant_targets(variant):
 
 def all_targets():
     out = [t for v in VARIANTS for t in variant_targets(v)]
+    # OP_per(0) refined, once per reference solved (beside the shards)
+    out += sorted({f"results/{REF_SOURCE[v]}/op_per_0.json" for v in VARIANTS})
     if SWEEP:
         out += ["results/sweep/sweep.csv", "results/sweep/sweep.md", "results/sweep/fig_sweep.png",
                 "results/sweep/paired.json", "results/sweep/fig_paired.png"]

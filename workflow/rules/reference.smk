@@ -42,3 +42,26 @@ rule reference:
         "../envs/skiacl.yaml"
     script:
         "../scripts/reference.py"
+
+
+rule op_per_0:
+    """OP_per(0), the unperturbed landing, refined like a landing through every level: its peaks
+    with their error bar (op_per_0.json). Beside the shards, not in the reference job they wait for."""
+    input:
+        reference="results/{variant}/reference.h5",
+    output:
+        "results/{variant}/op_per_0.json",
+    params:
+        cfg=reference_params,
+    threads: 1
+    resources:
+        mem_mb=lambda w, attempt: vcfg(w)["resources"]["reference"]["mem_mb"] * attempt,
+        runtime=lambda w, attempt: vcfg(w)["resources"]["reference"]["runtime"] * attempt,
+    log:
+        "results/{variant}/logs/op_per_0.log",
+    benchmark:
+        "results/{variant}/benchmarks/op_per_0.tsv"
+    conda:
+        "../envs/skiacl.yaml"
+    script:
+        "../scripts/op_per_0.py"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from typing import Mapping, Sequence
 
+import numpy as np
 import pandas as pd
 
 from ..figures.captions import mark_synthetic
@@ -81,7 +82,35 @@ def run_classify(landings_h5: str | os.PathLike, reference_json: str | os.PathLi
     return s
 
 
-def landing_summary(df: pd.DataFrame, acl_threshold_n: float, confidence: float, log: Log = stamp) -> dict:
+def failure_causes(df: pd.DataFrame) -> list[dict]:
+    """The failed landings' causes as their certification found them (``failure:<cause>:<why>``
+    entries, :func:`skiacl.ocp.diagnose.diagnose_failure`); a failed landing without one (not
+    certified) has cause "not diagnosed"."""
+    out = []
+    for _, r in df[~df["status"].isin(OK_STATUS)].iterrows():
+        cause, why = "not diagnosed", "its starts were not solved (study.certify.failed off)"
+        for e in str(r["attempts"]).split(";"):
+            if e.startswith("failure:"):
+                _, cause, why = (e.split(":", 2) + ["", ""])[:3]
+        out.append({"index": int(r["index"]), "return_status": str(r["return_status"]), "cause": cause, "why": why})
+    return out
+
+
+def error_bar_kinds(df: pd.DataFrame) -> dict:
+    """How each included landing's error bar was obtained: measured (the last change between two
+    mesh levels), enveloped (the envelope of the level its refinement stopped at, by level), or
+    none (not refined)."""
+    inc = df["status"].isin(OK_STATUS).to_numpy(bool)
+    lvl = df["error_envelope_level"].to_numpy(int) if "error_envelope_level" in df else np.full(len(df), -1)
+    known = np.isfinite(df["peak_error_r"].to_numpy(float)) if "peak_error_r" in df else np.zeros(len(df), bool)
+    env = inc & (lvl >= 0)
+    return {"n_error_measured": int((inc & known & (lvl < 0)).sum()), "n_error_enveloped": int(env.sum()),
+            "n_error_enveloped_by_level": {str(int(k)): int((env & (lvl == k)).sum()) for k in sorted(set(lvl[env]))},
+            "n_error_none": int((inc & ~known).sum())}
+
+
+def landing_summary(df: pd.DataFrame, acl_threshold_n: float, confidence: float, log: Log = stamp,
+                    failed_both_ways: bool = True) -> dict:
     """The numbers of a set of landings (a table of :func:`skiacl.study.store.read_landings`)
     that ``summary.json`` gives, and two log lines: the counts and injury-prone fraction with its
     Clopper-Pearson interval (:func:`skiacl.study.classify.summary`), the audit's fields
@@ -93,8 +122,10 @@ def landing_summary(df: pd.DataFrame, acl_threshold_n: float, confidence: float,
     s = summary(df, acl_threshold_n, confidence)
     s.update(audit_fields(df, acl_threshold_n, confidence, log))
     also = s.get("audit_class_differs_indices", [])
-    s.update(numerical_bounds(classify(df, acl_threshold_n), also, confidence))
+    s.update(numerical_bounds(classify(df, acl_threshold_n), also, confidence, failed_both_ways=failed_both_ways))
     s.update(certify_summary(df, acl_threshold_n, confidence, also))
+    s.update(error_bar_kinds(df))
+    s["failed_causes"] = failure_causes(df)
     log(_numerical_line(s))
     log(_certify_line(s))
     return s
@@ -107,7 +138,9 @@ def _numerical_line(s: Mapping) -> str:
     src = "mesh refinement" if s["numerical_error_estimated"] else "no mesh-error estimate (ocp.refinement off)"
     return (f"{head}; numerical bounds {100 * s['fraction_numerical_low']:.1f}-{100 * s['fraction_numerical_high']:.1f} % "
             f"({s['n_numerically_uncertain']} landings within their numerical error of the threshold, "
-            f"{s['n_uncertain_from_audit']} more from the audit; {src})")
+            f"{s['n_uncertain_from_audit']} more from the audit"
+            + (f", {s['n_failed_in_bounds']} failed counted both ways" if s.get("n_failed_in_bounds") else "")
+            + f"; {src})")
 
 
 def _certify_line(s: Mapping) -> str:

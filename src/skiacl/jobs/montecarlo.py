@@ -21,7 +21,10 @@ from ..config.provenance import provenance
 from ..fileio import sha256_file
 from ..model import SkierModel
 from ..ocp import OcpSettings, PerturbedProblem
-from ..ocp.certify import Branch, Choice, certified_landing, certify as certify_one, needs_certification
+from ..ocp.certify import (Branch, Choice, certified_landing, certify as certify_one, j2_screen,
+                           needs_certification)
+from ..ocp.diagnose import diagnose_failure
+from ..ocp.refine import RefinementSettings
 from ..ocp.io import load_reference
 from ..ocp.multistart import Auditor
 from ..ocp.records import OK_STATUS
@@ -217,7 +220,9 @@ def run_certify(shard_h5: str | os.PathLike, out_h5: str | os.PathLike, referenc
     landings as one run straight through (tested).
     Returns {index: Choice} of the certified landings."""
     thr, band, unc = float(certify["threshold"]), list(certify["band"]), bool(certify["uncertain"])
-    tie_err = bool(certify["tie_mesh_error"])
+    tie_err, failed = bool(certify["tie_mesh_error"]), bool(certify["failed"])
+    envelopes = (RefinementSettings.from_dict(cfg["ocp"].get("refinement")).envelopes()
+                 if bool(certify["screen"]) else None)
     prov_in = read_provenance(shard_h5)
     if prov_in.get("config_hash") != config_hash(cfg):
         raise ValueError(f"{shard_h5}: config_hash {prov_in.get('config_hash')} is not that of this study's solves "
@@ -228,9 +233,12 @@ def run_certify(shard_h5: str | os.PathLike, out_h5: str | os.PathLike, referenc
         raise ValueError(f"{shard_h5}: landings {done[:10]} are certified already (a shard written by skiacl "
                          "0.7.0, whose shard job certified): a shard is certified once")
     branches = [Branch.from_row(row) for row in df.to_dict("records")]
-    todo = [b for b in branches if needs_certification(b, thr, band, unc)]
+    todo = [b for b in branches if needs_certification(b, thr, band, unc, failed=failed)]
+    n_failed = sum(1 for b in todo if not b.ok)
     log(f"certification of {shard_h5}: {len(todo)} of {len(branches)} landings have their deciding peak in "
-        f"{band} x {thr:g} N{' or are numerically uncertain' if unc else ''}; starts {list(certify['starts'])}")
+        f"{band} x {thr:g} N{' or are numerically uncertain' if unc else ''}"
+        f"{f' or failed ({n_failed})' if n_failed else ''}; starts {list(certify['starts'])}"
+        f"{'; a start stops refining once it cannot reach the branch J2' if envelopes is not None else ''}")
     extra = certify_provenance(certify)
     source = content_hash(shard_h5)
     cp = Path(checkpoint) if checkpoint is not None else None
@@ -251,8 +259,13 @@ def run_certify(shard_h5: str | os.PathLike, out_h5: str | os.PathLike, referenc
                 f"{cp} ({choices[b.index].chosen} reported)")
             continue
         t0 = time.perf_counter()
-        solved = auditor.solve_results(eps[b.index - lo], index=b.index)
+        # the starts are refined to the end (never by the band rule: their J2 are compared),
+        # except that a start stops once it cannot reach the branch's J2 (j2_screen)
+        screen = j2_screen(b, envelopes) if b.ok else None
+        solved = auditor.solve_results(eps[b.index - lo], index=b.index, settle=screen or False)
         c = certify_one(b, solved, thr, mesh_error=tie_err)
+        if not b.ok and c.winner is None:  # no start solved it either: say why, from its solves
+            c.attempts.append(_failure_entry(problem, eps[b.index - lo], solved))
         choices[b.index] = c.choice
         rep, upd = [], {}
         if c.winner is None:
@@ -281,6 +294,20 @@ def run_certify(shard_h5: str | os.PathLike, out_h5: str | os.PathLike, referenc
     n_rep = sum(1 for c in choices.values() if c.chosen != "branch")
     log(f"wrote {out_h5}: {len(todo)} certified, {n_rep} by another start's solution")
     return choices
+
+
+def _failure_entry(problem, eps_deg, solved: Mapping) -> str:
+    """The ``failure:<cause>:<why>`` attempts entry of a landing no start solved
+    (:func:`skiacl.ocp.diagnose.diagnose_failure` on the first start's failed iterate)."""
+    m = problem.model
+    q1 = np.array(problem.X_ref[:m.nq, 0], float)
+    q1[problem.posture_idx] += np.radians(np.asarray(eps_deg, float))
+    first = next(iter(solved.values()), None)
+    if first is None:
+        return "failure:solver:no start was solved"
+    rec = first.record
+    d = diagnose_failure(m, problem.mesh, q1, rec.X, rec.U, {n: r.final.status for n, r in solved.items()})
+    return f"failure:{d['cause']}:{d['why']}".replace(";", ",")
 
 
 _CHECKPOINT_KEYS = ("certify_checkpoint_source", "certify_checkpoint_config_hash", "certify_checkpoint_choices")

@@ -14,12 +14,12 @@ from ..fileio import sha256_file
 from ..model import SkierModel
 from ..ocp import OcpSettings, PerturbedProblem, TrackingData, solve_study_reference
 from ..ocp.analysis import landing_height
-from ..ocp.io import save_reference
+from ..ocp.io import load_reference, save_reference
 from ..ocp.refine import RefinementSettings
 from ..variants import load_configured_recording
 from .environment import Log, read_json, stamp, write_json
 
-__all__ = ["run_recording", "run_reference", "refinement_summary", "unperturbed_figures"]
+__all__ = ["run_recording", "run_reference", "run_op_per_0", "refinement_summary", "unperturbed_figures"]
 
 
 def run_recording(out_json: str | os.PathLike, out_h5: str | os.PathLike, cfg: Mapping, log: Log = stamp) -> dict:
@@ -69,11 +69,12 @@ def refinement_summary(rf) -> dict:
             "levels": [{k: v for k, v in lv.__dict__.items()} for lv in rf.levels]}
 
 
-def unperturbed_figures(model, ref, log: Log = stamp) -> dict:
+def unperturbed_figures(model, ref, log: Log = stamp, refine: bool = False) -> dict:
     """The reference's landing height from its own solution and OP_per(0)'s status, J2,
     touchdown, landing height, IGC posture and peak ACL per knee on the study mesh (for
-    reference.json); with ``ocp.refinement`` enabled also OP_per(0) refined like every landing
-    (``op_per_0.refinement``: its levels, final peaks and their error bar)."""
+    reference.json); with ``refine`` and ``ocp.refinement`` enabled also OP_per(0) refined like
+    every landing to the last level (``op_per_0.refinement``: its levels, final peaks and their
+    error bar; the ``op_per_0`` job's, :func:`run_op_per_0`, beside the shards)."""
     r = ref.record
     f = ref.final  # the reported OP_ref solve
     out = {"landing_height_solution": landing_height(model, f.X, f.t, float(f.analysis.touchdown))}
@@ -89,8 +90,8 @@ def unperturbed_figures(model, ref, log: Log = stamp) -> dict:
                        "peak_acl_n": {"r": float(an.peak_acl[0]), "l": float(an.peak_acl[1])},
                        "peak_time_after_igc_s": {"r": float(an.peak_time_after_igc[0]),
                                                  "l": float(an.peak_time_after_igc[1])}}
-    if RefinementSettings.from_dict(ref.settings.refinement).enabled:
-        res = PerturbedProblem(model, ref, ref.settings, log=log).solve(np.zeros(7), index=-1)
+    if refine and RefinementSettings.from_dict(ref.settings.refinement).enabled:
+        res = PerturbedProblem(model, ref, ref.settings, log=log).solve(np.zeros(7), index=-1, settle=False)
         if res.refinement is not None:
             rs = refinement_summary(res.refinement)
             out["op_per_0"]["refinement"] = rs  # peak_acl_n and j2 above stay the study mesh's
@@ -132,7 +133,7 @@ def run_reference(out_h5: str | os.PathLike, out_json: str | os.PathLike, record
     summary["t1_alignment"] = ref.t1_alignment
     if ref.refinement is not None:
         summary["refinement"] = refinement_summary(ref.refinement)
-    summary.update(unperturbed_figures(model, ref, log=log))
+    summary.update(unperturbed_figures(model, ref, log=log))  # OP_per(0) refined: the op_per_0 job
     log(f"touchdown {pa.touchdown:.4f} s (study mesh {ref.touchdown:.4f} s), t1 {ref.t1:.4f} s (node {ref.k1}); "
         f"peak ACL R {pa.peak_acl[0]:.0f} N, "
         f"L {pa.peak_acl[1]:.0f} N; RMS tracking error " + ", ".join(f"{k} {v:.3g}" for k, v in ref.rms_error.items()))
@@ -151,3 +152,21 @@ def run_reference(out_h5: str | os.PathLike, out_json: str | os.PathLike, record
     write_json(out_json, summary)
     log(f"wrote {out_h5} and {out_json}")
     return summary
+
+
+def run_op_per_0(reference_h5: str | os.PathLike, out_json: str | os.PathLike, cfg: Mapping, *,
+                 extra_provenance: Mapping | None = None, log: Log = stamp) -> dict:
+    """OP_per(0), the unperturbed landing, refined like a landing through every level (never
+    settled by an envelope) from the stored reference: its status, J2, peaks per knee on the study
+    mesh and refined, with their error bar (``op_per_0.json``). A job of its own, so that it runs
+    beside the shards instead of holding back every shard in the reference job. ``cfg`` is
+    :func:`skiacl.variants.reference_config`."""
+    model = SkierModel.from_config(cfg["model_parameters"], cfg["model_overrides"])
+    ref = load_reference(reference_h5)
+    out = unperturbed_figures(model, ref, log=log, refine=True)
+    out["provenance"] = provenance(cfg, extra={"kind_of_run": "OP_per(0) refined", "model_hash": cfg["model_hash"],
+                                               "reference_sha256": sha256_file(reference_h5),
+                                               **dict(extra_provenance or {})})
+    write_json(out_json, out)
+    log(f"wrote {out_json}")
+    return out

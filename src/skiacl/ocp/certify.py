@@ -44,11 +44,13 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from .envelope import envelope_errors
 from .multistart import SAME_J2
 from .records import OK_STATUS
 from .refine import numerically_uncertain
 
-__all__ = ["SAME_J2", "Branch", "Certified", "Choice", "in_band", "needs_certification", "indistinguishable",
+__all__ = ["SAME_J2", "Branch", "Certified", "Choice", "in_band", "needs_certification", "j2_screen",
+           "indistinguishable",
            "choose", "entry", "certify", "certified_landing", "certified_result"]
 
 
@@ -119,17 +121,44 @@ class Branch:
 
 
 def needs_certification(branch: "Branch", acl_threshold_n: float, band: Sequence[float],
-                        uncertain: bool = True) -> bool:
+                        uncertain: bool = True, failed: bool = False) -> bool:
     """Whether the landing (a :class:`Branch`; a LandingResult is converted) is certified: its
     solve converged and its deciding peak is in the band, or (``uncertain``, refined study) its
-    class could flip within its mesh error. A failed landing is not: it is excluded from the
-    fraction, and no start is compared."""
+    class could flip within its mesh error; or (``failed``) its solve failed, so that the starts
+    may find the solution its own path did not before it is excluded from the fraction."""
     b = branch if isinstance(branch, Branch) else Branch.of(branch)
     if not b.ok:
-        return False
+        return bool(failed)
     if in_band(b.peaks, acl_threshold_n, band):
         return True
     return bool(uncertain and b.refined and numerically_uncertain(b.peaks, b.errors, acl_threshold_n))
+
+
+def j2_screen(branch: "Branch", envelopes, same_j2: float = SAME_J2):
+    """The stop rule (:data:`skiacl.ocp.refine.Settle`) of a certification start: stop refining
+    it after level L when even the lowest J2 its refinement could still reach, J2_L r_L (r_L the
+    level's ``j2_ratio``, the smallest J2_last / J2_L measured), is above the branch's J2 by more
+    than :func:`indistinguishable` allows with both mesh errors (the start's bounded by
+    J2_L (1 - r_L)): it can then neither replace the branch nor tie with it, and its finer levels
+    would change nothing that is reported. None (refine every start to the end) without
+    envelopes, or when the branch failed."""
+    if envelopes is None or not branch.ok or not np.isfinite(branch.objective):
+        return None
+    err_b = float(branch.objective_error) if np.isfinite(branch.objective_error) else 0.0
+    j2_b = float(branch.objective)
+
+    def rule(j: int, lev):
+        env = envelopes.of(j)
+        r = getattr(env, "j2_ratio", None)
+        if env is None or r is None or lev.status not in OK_STATUS or not np.isfinite(lev.j2):
+            return None
+        j2 = float(lev.j2)
+        err_s = abs(j2) * (1.0 - float(r))
+        if j2 * float(r) - j2_b <= same_j2 * abs(j2_b) + err_b + err_s:
+            return None
+        return (envelope_errors(lev.peak_acl, env, float("inf")), err_s,
+                f"cannot reach the branch's J2 {j2_b:.6g} from level {j} (J2 {j2:.6g}, ratio {float(r):g})")
+    return rule
 
 
 def _entry(name: str, status: str, j2: float, peaks, errors, iterations: int, j2_error: float) -> str:

@@ -84,12 +84,14 @@ class Auditor:
             self._problems[start] = PerturbedProblem(self.model, self.ref, ss, log=self.log, base=base)
         return self._problems[start]
 
-    def solve_results(self, eps_deg: np.ndarray, index: int = -1, starts: Sequence[str] | None = None) -> dict:
+    def solve_results(self, eps_deg: np.ndarray, index: int = -1, starts: Sequence[str] | None = None,
+                      settle=None) -> dict:
         """Start name -> LandingResult of one landing (eps in deg, POSTURE order), for ``starts``
-        (default: all of this auditor's; a start that repeats the study's path is skipped)."""
+        (default: all of this auditor's; a start that repeats the study's path is skipped);
+        ``settle``: the refinement's stop rule for every start (:meth:`PerturbedProblem.solve`)."""
         out = {}
         for st in (self.starts if starts is None else [s for s in starts if s in self.starts]):
-            out[st] = self.problem(st).solve(np.asarray(eps_deg, float), index=index)
+            out[st] = self.problem(st).solve(np.asarray(eps_deg, float), index=index, settle=settle)
         return out
 
     def entries(self, results: dict, index: int = -1) -> list[str]:

@@ -275,11 +275,13 @@ class PerturbedProblem:
         best.attempts = attempts
         return best
 
-    def solve(self, eps_deg, index: int = -1, log: Log | None = None) -> LandingResult:
+    def solve(self, eps_deg, index: int = -1, log: Log | None = None, settle=None) -> LandingResult:
         """Solve OP_per(eps) (eps in degrees, POSTURE order). Never raises on solver failure: a
         failed landing is returned with its status. Fallback when IPOPT fails from the warm start:
         a homotopy in eps (solve eps/K, 2 eps/K, ..., eps, each warm-started from the previous
-        solution with the remaining perturbation added as a fading ramp)."""
+        solution with the remaining perturbation added as a fading ramp). ``settle``: the
+        refinement's stop rule (:data:`skiacl.ocp.refine.Settle`; default the study's,
+        :meth:`~skiacl.ocp.refine.RefinementSettings.settle_rule`; ``False``: refine to the end)."""
         eps_deg = np.asarray(eps_deg, dtype=float)
         eps = np.radians(eps_deg)
         t0, c0 = time.perf_counter(), time.process_time()
@@ -318,7 +320,7 @@ class PerturbedProblem:
             rec.wall_seconds = time.perf_counter() - t0
             if self.refiner is not None:  # impact-adaptive refinement (skiacl.ocp.refine)
                 refinement = self.refiner.refine(eps, rec, lam0 if rec is chosen else None,
-                                                 time.process_time() - c0, attempts)
+                                                 time.process_time() - c0, attempts, settle=settle)
                 rec.attempts = attempts
                 rec.wall_seconds = time.perf_counter() - t0
         except Exception as exc:  # a crash inside the solver is a failed landing, not a dead batch

@@ -34,6 +34,7 @@ from typing import Callable
 import numpy as np
 
 from .collocation import Mesh, Transcription, build_transcription
+from .envelope import Envelopes, envelope_errors, settled
 from .objectives import per_objective
 from .records import make_record
 from .tracking import solve_reference
@@ -53,15 +54,34 @@ class RefinementSettings:
     warm_duals: bool = True
     cache_size: int = 8
     reference_window: str = "horizon"
+    # mesh-error envelopes per level (skiacl.ocp.envelope): {"enabled", "levels": [{"up", "down", "j2_ratio"}]}
+    envelope: dict | None = None
+    # the class decision the envelopes settle against, set by the study (skiacl.variants.shard_config):
+    # {"threshold_n": T, "band": [lo, hi] or None}; None: every landing refined to the end
+    decision: dict | None = None
 
     @classmethod
     def from_dict(cls, d: dict | None) -> "RefinementSettings":
         """Settings from the (validated) ``ocp.refinement`` mapping; missing keys keep defaults."""
         d = dict(d or {})
-        out = cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()})
+        out = cls(**{k: (tuple(v) if isinstance(v, list) and k != "envelope" else v) for k, v in d.items()})
         if list(out.fine_steps) != sorted(out.fine_steps, reverse=True):
             raise ValueError(f"ocp.refinement.fine_steps = {list(out.fine_steps)}: expected decreasing steps")
         return out
+
+    def envelopes(self) -> Envelopes | None:
+        """The per-level envelopes when ``envelope.enabled``, else None."""
+        e = self.envelope or {}
+        return Envelopes.from_config(e.get("levels") or []) if e.get("enabled") else None
+
+    def settle_rule(self) -> "Settle | None":
+        """The study's stop rule (:func:`band_settle`) when the envelopes are enabled and the study
+        set its decision (threshold and certification band), else None (refine to the end)."""
+        env, dec = self.envelopes(), self.decision
+        if env is None or not dec:
+            return None
+        band = dec.get("band")
+        return band_settle(env, float(dec["threshold_n"]), None if band is None else tuple(band))
 
 
 # ----------------------------------------------------------------------------- meshes
@@ -205,6 +225,32 @@ def numerically_uncertain(peaks, errors, acl_threshold_n: float) -> bool:
     return bool(np.max(p - e) <= acl_threshold_n < np.max(p + e))
 
 
+#: A stop rule: (level index, that level's Level) -> None to go on refining, or (knee errors N,
+#: J2 error, reason) to stop there with those error bars (an envelope, not a measured change).
+Settle = Callable[[int, "Level"], "tuple | None"]
+
+
+def band_settle(env: Envelopes, threshold_n: float, band: tuple | None) -> Settle:
+    """The study's stop rule: stop after level L when the class is settled within level L's
+    envelope (:func:`skiacl.ocp.envelope.settled` against the threshold, or the certification
+    band when certification is on); the error bars are then the envelope's
+    (:func:`skiacl.ocp.envelope.envelope_errors`) and J2's, J2_L (1 - j2_ratio_L)."""
+    def rule(j: int, lev: "Level"):
+        e = env.of(j)
+        if e is None or lev.status not in ("converged", "acceptable") or not settled(lev.peak_acl, e, threshold_n, band):
+            return None
+        ratio = _j2_ratio(env, j)
+        j2err = abs(float(lev.j2)) * (1.0 - ratio) if ratio is not None else math.nan
+        where = "the threshold" if band is None else "the certification band"
+        return envelope_errors(lev.peak_acl, e, threshold_n), j2err, f"settled outside {where} at level {j}"
+    return rule
+
+
+def _j2_ratio(env: Envelopes, j: int) -> float | None:
+    lv = env.levels[j] if 0 <= j < len(env.levels) else None
+    return getattr(lv, "j2_ratio", None)
+
+
 @dataclass
 class Level:
     """One mesh level of a landing: its mesh, solve status and the quantities compared."""
@@ -241,8 +287,12 @@ class Refinement:
     window: tuple = (0, 0)  # coarse node indices
     final_level: int = 0  # the level whose solve is ``record`` (0: the study mesh)
     converged: bool = False  # the last two levels agree within the tolerance
-    peak_error: tuple = (math.nan, math.nan)  # N per knee, |P_L - P_{L-1}|
+    peak_error: tuple = (math.nan, math.nan)  # N per knee, |P_L - P_{L-1}| (or the envelope's)
     j2_error: float = math.nan
+    # the level after which the refinement stopped because its class was settled within the
+    # level's envelope (peak_error and j2_error are then the envelope's); -1: refined to the end
+    envelope_level: int = -1
+    settle_reason: str = ""
 
 
 class Refiner:
@@ -281,11 +331,14 @@ class Refiner:
         xl[:, 0], xh[:, 0], xl[:, -1], xh[:, -1] = xl0[:, 0], xh0[:, 0], xl0[:, -1], xh0[:, -1]
         return tr.bounds(xl, xh)
 
-    def refine(self, eps_rad: np.ndarray, rec0, lam0: tuple | None, cpu0: float, attempts: list) -> Refinement:
+    def refine(self, eps_rad: np.ndarray, rec0, lam0: tuple | None, cpu0: float, attempts: list,
+               settle: "Settle | None" = None) -> Refinement:
         """Refine the level-0 solve ``rec0`` (a SolveRecord on the study mesh, multipliers ``lam0``,
         ``cpu0`` CPU seconds) of OP_per(eps). Never raises: a failed level ends the refinement
-        and is recorded; the last successful level's solve is kept."""
+        and is recorded; the last successful level's solve is kept. ``settle`` (default: the
+        study's :meth:`RefinementSettings.settle_rule`) may stop it after any level."""
         p, r = self.p, self.r
+        settle = r.settle_rule() if settle is None else (settle or None)  # False: to the end
         out = Refinement(record=rec0, mesh=p.mesh)
         out.levels.append(_level(0, float(np.max(p.mesh.steps)), p.mesh.n, rec0, float(cpu0),
                                  float(rec0.wall_seconds), 0.0))
@@ -308,7 +361,14 @@ class Refiner:
             lam[0] = (sol["lam_x"], sol["lam_g"])
             return rec, build
 
-        return _run_levels(out, p.mesh, (ka, kb), r, solve, lambda lev: attempts.append(lev.describe()))
+        def note(lev):
+            attempts.append(lev.describe())
+
+        out = _run_levels(out, p.mesh, (ka, kb), r, solve, note, settle or None)
+        if out.envelope_level >= 0:
+            attempts.append(f"envelope:level{out.envelope_level}:err={out.peak_error[0]:.0f}/{out.peak_error[1]:.0f}"
+                            f":{out.settle_reason}")
+        return out
 
 
 def _level(j: int, h: float, intervals: int, rec, cpu: float, wall: float, build: float) -> Level:
@@ -319,7 +379,21 @@ def _level(j: int, h: float, intervals: int, rec, cpu: float, wall: float, build
                  float(cpu), float(wall), float(build))
 
 
-def _run_levels(out: Refinement, coarse: Mesh, window: tuple, r: RefinementSettings, solve, note) -> Refinement:
+def _settled(out: Refinement, j: int, settle) -> bool:
+    """Apply the stop rule after level ``j`` (its Level is ``out.levels[-1]``); True to stop."""
+    if settle is None:
+        return False
+    got = settle(j, out.levels[-1])
+    if got is None:
+        return False
+    errors, j2err, reason = got
+    out.peak_error, out.j2_error = tuple(float(v) for v in errors), float(j2err)
+    out.envelope_level, out.settle_reason, out.converged = int(j), str(reason), False
+    return True
+
+
+def _run_levels(out: Refinement, coarse: Mesh, window: tuple, r: RefinementSettings, solve, note,
+                settle=None) -> Refinement:
     """The level loop of OP_per landings and of OP_ref: level j refines the coarse nodes
     ``window`` of ``coarse`` to ``r.fine_steps[j-1]`` and calls ``solve(j, mesh, prev, prev_mesh)``
     -> (SolveRecord or None on failure, build seconds), warm-started from the previous level
@@ -328,6 +402,8 @@ def _run_levels(out: Refinement, coarse: Mesh, window: tuple, r: RefinementSetti
     holds level 0 and is completed in place."""
     out.window = tuple(window)
     prev, prev_mesh = out.record, out.mesh
+    if _settled(out, 0, settle):
+        return out
     for j, h in enumerate(r.fine_steps, start=1):
         mesh = impact_mesh(coarse, window[0], window[1], float(h))
         c0, w0 = time.process_time(), time.perf_counter()
@@ -350,6 +426,8 @@ def _run_levels(out: Refinement, coarse: Mesh, window: tuple, r: RefinementSetti
         prev, prev_mesh = rec, mesh
         if lev.peak_change <= r.tolerance and lev.j2_change <= r.tolerance:
             out.converged = True
+            break
+        if j < len(r.fine_steps) and _settled(out, j, settle):
             break
     return out
 

@@ -72,13 +72,40 @@ def align_t1(model: SkierModel, data: TrackingData, ref: ReferenceSolution, log:
     return ref
 
 
+def _first_level_only(model: SkierModel, data: TrackingData, ref: ReferenceSolution, log: Log) -> ReferenceSolution:
+    """``ref`` refined to its first level only: where t1 goes is read from that level's touchdown
+    (at 5 ms it is within the alignment tolerance of the last level's; the alignment checks it
+    again on the finished reference), so the study-mesh reference is not refined to the end only
+    to be solved again with t1's node."""
+    r = RefinementSettings.from_dict(ref.settings.refinement)
+    if r.enabled and ref.record.ok:
+        first = RefinementSettings(**{**r.__dict__, "fine_steps": tuple(r.fine_steps[:1])})
+        ref.refinement = refine_reference(model, data, ref, first, log=log)
+    return ref
+
+
 def solve_study_reference(model: SkierModel, data: TrackingData, s: OcpSettings, log: Log = print) -> ReferenceSolution:
     """OP_ref (refined with ``ocp.refinement``, t1 placed by :func:`align_t1`), plus OP_per(0) as
     the study's warm start when ``warm_start_from`` is ``op_per_0`` and OP_ref converged (stored
-    with the reference, so every shard starts from the same point)."""
-    ref = _refined(model, data, solve_reference(model, data, s, log=log), log)
-    if ref.record.ok:
-        ref = align_t1(model, data, ref, log)
+    with the reference, so every shard starts from the same point).
+
+    With ``t1_alignment: mesh`` the first solve is refined to its first level only, t1's node is
+    placed from that touchdown, and the reference with the node is refined through every level
+    (and aligned again if its touchdown moved t1 by more than the tolerance); when no node is
+    needed, the first solve is refined through every level."""
+    ref = solve_reference(model, data, s, log=log)
+    r = RefinementSettings.from_dict(s.refinement)
+    if s.t1_alignment == "mesh" and r.enabled and len(r.fine_steps) > 1:
+        ref = _first_level_only(model, data, ref, log)
+        if ref.record.ok:
+            first = ref
+            ref = align_t1(model, data, ref, log)
+            if ref is first:  # no node needed: this reference is the study's, refined to the end
+                ref = align_t1(model, data, _refined(model, data, ref, log), log)
+    else:
+        ref = _refined(model, data, ref, log)
+        if ref.record.ok:
+            ref = align_t1(model, data, ref, log)
     if s.warm_start_from == "op_per_0" and ref.record.ok:
         try:
             ref.base = solve_base(model, ref, s, log=log)

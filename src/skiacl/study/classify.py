@@ -30,6 +30,9 @@ def classify(df: pd.DataFrame, acl_threshold_n: float = 2000.0) -> pd.DataFrame:
       rows, so always filter by ``included`` before counting;
     - ``peak_acl_error`` (N): the numerical error estimate of ``peak_acl_max`` (its last change
       between mesh levels, ``ocp.refinement``; NaN without one);
+    - ``error_bar``: ``measured`` (the last change between two mesh levels), ``envelope_level<L>``
+      (the mesh-error envelope of level L, where refinement stopped, :mod:`skiacl.ocp.envelope`)
+      or ``none``;
     - ``numerically_uncertain`` (bool): included, and the class could flip with each knee's peak
       anywhere within its error (:func:`skiacl.ocp.refine.numerically_uncertain`), or, in a
       refined study, the landing has no error estimate, or its certification found a tie
@@ -69,27 +72,39 @@ def classify(df: pd.DataFrame, acl_threshold_n: float = 2000.0) -> pd.DataFrame:
     # so is a certified landing whose solutions tie in J2 and differ in class (skiacl.ocp.certify)
     tie = out["certify_tie"].to_numpy(bool) if "certify_tie" in out else np.zeros(len(out), bool)
     out["numerically_uncertain"] = included & (flip | (refined & ~known) | tie)
+    # how the error bar was obtained: the last change between two mesh levels, or the envelope
+    # of the level the refinement stopped at (skiacl.ocp.envelope)
+    lvl = out["error_envelope_level"].to_numpy(int) if "error_envelope_level" in out else np.full(len(out), -1)
+    out["error_bar"] = np.where(~(included & known), "none",
+                                np.where(lvl >= 0, np.char.add("envelope_level", lvl.astype(str)), "measured"))
     return out
 
 
-def numerical_bounds(c: pd.DataFrame, also_uncertain=(), confidence: float = 0.95) -> dict:
+def numerical_bounds(c: pd.DataFrame, also_uncertain=(), confidence: float = 0.95,
+                     failed_both_ways: bool = False) -> dict:
     """The injury-prone fraction's numerical bounds: the landings whose class could flip within
     their numerical error (``numerically_uncertain`` of :func:`classify`) and those in
     ``also_uncertain`` (global indices, e.g. the audit's class disagreements) counted first all as
     not injury prone (``fraction_numerical_low``), then all as injury prone (``_high``), with the
-    Clopper-Pearson interval of each bound. ``numerical_error_estimated`` is False when no landing
-    carries an error estimate (refinement off): then only ``also_uncertain`` widens the bounds."""
+    Clopper-Pearson interval of each bound. With ``failed_both_ways`` the failed landings (not
+    included) count too: in both bounds' denominators, as not injury prone in the low bound and as
+    injury prone in the high one (``n_failed_in_bounds``). ``numerical_error_estimated`` is False
+    when no landing carries an error estimate (refinement off): then only ``also_uncertain`` widens
+    the bounds."""
     inc = c["included"].to_numpy(bool)
     unc = c["numerically_uncertain"].to_numpy(bool) if "numerically_uncertain" in c else np.zeros(len(c), bool)
     extra = c["index"].isin([int(i) for i in also_uncertain]).to_numpy(bool) if "index" in c else np.zeros(len(c), bool)
     u = inc & (unc | extra)
     prone = c["injury_prone"].to_numpy(bool) & inc
-    n = int(inc.sum())
-    k_lo, k_hi = int((prone & ~u).sum()), int((prone | u).sum())
+    fail = ~inc if failed_both_ways else np.zeros(len(c), bool)
+    n = int(inc.sum()) + int(fail.sum())
+    k_lo, k_hi = int((prone & ~u).sum()), int((prone | u | fail).sum())
     f_lo, lo_lo, lo_hi = clopper_pearson(k_lo, n, confidence)
     f_hi, hi_lo, hi_hi = clopper_pearson(k_hi, n, confidence)
     est = bool(np.isfinite(c["peak_acl_error"].to_numpy(float)).any()) if "peak_acl_error" in c else False
     return {"numerical_error_estimated": est, "n_numerically_uncertain": int((inc & unc).sum()),
+            "n_failed_in_bounds": int(fail.sum()),
+            "failed_in_bounds_indices": [int(i) for i in c.loc[fail, "index"]] if "index" in c else [],
             "n_uncertain_from_audit": int((inc & extra & ~unc).sum()),
             "numerically_uncertain_indices": [int(i) for i in c.loc[u, "index"]] if "index" in c else [],
             "n_injury_prone_numerical_low": k_lo, "n_injury_prone_numerical_high": k_hi,

@@ -30,7 +30,10 @@ STRINGS = ("status", "return_status", "attempts")
 REFINE = {"mesh_levels": ((), "int64", "1", 0), "mesh_converged": ((), "int64", "1", 0),
           "peak_acl_error": ((2,), "float64", "N", np.nan), "objective_error": ((), "float64", "1", np.nan),
           "study_mesh_peak_acl": ((2,), "float64", "N", np.nan), "study_mesh_objective": ((), "float64", "1", np.nan),
-          "certified": ((), "int64", "1", 0), "certify_tie": ((), "int64", "1", 0)}
+          "certified": ((), "int64", "1", 0), "certify_tie": ((), "int64", "1", 0),
+          # the level after which refinement stopped with the class settled within that level's
+          # envelope (peak_acl_error is then the envelope's, skiacl.ocp.envelope); -1: measured
+          "error_envelope_level": ((), "int64", "1", -1)}
 # name -> units of the per-landing arrays of /trajectories
 TRAJ = {"X": "model state units (m, rad, m/s, rad/s, m, activation)", "U": "1 (excitation)",
         "acl": "N", "binding_force": "N"}

@@ -80,8 +80,10 @@ def read_landings(path: str | os.PathLike) -> pd.DataFrame:
     peak_time_r, peak_time_l (s after IGC), igc_<posture> (deg), wall_seconds (s), attempts, and
     the refinement's mesh_levels, mesh_converged (bool), peak_error_r, peak_error_l (N),
     objective_error, study_mesh_peak_acl_r/_l (N) and study_mesh_objective (NaN / 0 / False in
-    version 1 files and without refinement), and certified, certify_tie (False before version 3
-    and for landings not certified)."""
+    version 1 files and without refinement), certified, certify_tie (False before version 3
+    and for landings not certified), and error_envelope_level (the level whose mesh-error
+    envelope gave the peak errors, skiacl.ocp.envelope; -1 when they are a measured level change,
+    and in files written before it was stored)."""
     with reading(path) as f:
         g = f["landings"]
         idx = g["index"][()]
@@ -116,6 +118,7 @@ def read_landings(path: str | os.PathLike) -> pd.DataFrame:
         cols["study_mesh_objective"] = ref["study_mesh_objective"]
         cols["certified"] = ref["certified"].astype(bool)
         cols["certify_tie"] = ref["certify_tie"].astype(bool)
+        cols["error_envelope_level"] = ref["error_envelope_level"].astype(np.int64)
     return pd.DataFrame(cols)
 
 

@@ -65,6 +65,7 @@ def _results_block(results: Sequence) -> tuple[np.ndarray, dict]:
             b["mesh_converged"][j] = int(bool(ref.converged))
             b["peak_acl_error"][j] = np.asarray(ref.peak_error, dtype=float)
             b["objective_error"][j] = float(ref.j2_error)
+            b["error_envelope_level"][j] = int(getattr(ref, "envelope_level", -1))
         cert = getattr(res, "certification", None)
         if cert is not None:
             b["certified"][j] = 1
