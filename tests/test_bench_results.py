@@ -1,4 +1,5 @@
-"""Benchmark results carry no machine paths (bench/benchio.py scrubs them on every save)."""
+"""Benchmark results (bench/results/, and the archived investigations' bench/archive/results/) carry no
+machine paths (bench/benchio.py scrubs them on every save)."""
 from __future__ import annotations
 
 import json
@@ -25,7 +26,11 @@ def strings(obj):
         yield obj
 
 
-@pytest.mark.parametrize("path", sorted((REPO_ROOT / "bench" / "results").glob("*.json")), ids=lambda p: p.name)
+BENCH_JSON = sorted((REPO_ROOT / "bench" / "results").rglob("*.json")) + sorted(
+    (REPO_ROOT / "bench" / "archive" / "results").glob("*.json"))  # the closed investigations' results too
+
+
+@pytest.mark.parametrize("path", BENCH_JSON, ids=lambda p: str(p.relative_to(REPO_ROOT / "bench")))
 def test_no_machine_paths_in_bench_results(path):
     bad = [s for s in strings(json.loads(path.read_text())) if s.startswith("/") or "/tmp/" in s or "/home/" in s]
     assert not bad, f"{path.name}: machine paths {bad[:5]}"

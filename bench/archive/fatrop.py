@@ -10,7 +10,7 @@ Both solvers start from the same kinematic guess (primal only) and run at most `
 iterations; the JSON records iterations, seconds and seconds per iteration (fatrop's own split
 into search direction and function evaluations), status, J2 and the dynamics violation.
 
-    python bench/fatrop.py --config config/paper.yaml --reference REF.h5 [--index 0] [--max-iter 60]
+    python bench/archive/fatrop.py --config config/paper.yaml --reference REF.h5 [--index 0] [--max-iter 60]
 """
 from __future__ import annotations
 
@@ -21,12 +21,14 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import json  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import casadi as ca  # noqa: E402
 import numpy as np  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench/: solve.py, benchio.py
 from solve import PAPER_SD, _draw, _load, _save  # noqa: E402
 
 

@@ -44,14 +44,14 @@ cyipopt has no binary wheel on our package index and is built from source by
 would confound the comparison, so for the reported numbers cyipopt is rebuilt against casadi's
 own IPOPT build (same library file for both engines):
 
-    python bench/peer_opty.py --write-casadi-ipopt-pc /tmp/casadi-ipopt-pc   # prints the pip line
+    python bench/archive/peer_opty.py --write-casadi-ipopt-pc /tmp/casadi-ipopt-pc   # prints the pip line
 
 The JSON records which libipopt each engine actually loaded. Results go under ``runs`` keyed by
 problem and opty's IPOPT build, so a run per problem and per cyipopt build keeps them all
-(``PYTHONPATH=<dir of a Debian-built cyipopt> python bench/peer_opty.py`` runs opty on IPOPT 3.11.9).
+(``PYTHONPATH=<dir of a Debian-built cyipopt> python bench/archive/peer_opty.py`` runs opty on IPOPT 3.11.9).
 
-    python bench/peer_opty.py [--problem point-to-point|swing-up] [--nodes 50 200] [--repeats 5]
-                              [--out bench/results/peer_opty.json]
+    python bench/archive/peer_opty.py [--problem point-to-point|swing-up] [--nodes 50 200] [--repeats 5]
+                              [--out bench/archive/results/peer_opty.json]
 """
 from __future__ import annotations
 
@@ -72,8 +72,9 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "src"))
+sys.path.insert(0, str(ROOT / "bench"))  # benchio.py
 
 N_LINKS = 3
 MASS = 1.0        # kg per link
@@ -366,7 +367,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--nodes", type=int, nargs="+", default=[50, 200])
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "peer_opty.json"))
+    ap.add_argument("--out", default=str(ROOT / "bench" / "archive" / "results" / "peer_opty.json"))
     ap.add_argument("--problem", choices=sorted(PROBLEMS), default="point-to-point")
     ap.add_argument("--no-exact", action="store_true", help="skip our exact-Hessian run")
     ap.add_argument("--write-casadi-ipopt-pc", metavar="DIR",

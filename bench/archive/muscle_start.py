@@ -6,9 +6,9 @@ states at t1 free (0.4.0: ``match_muscle_states_at_t1: false``) and matched to t
 (activations equal, fibre lengths shifted with the muscle-tendon lengths; the 0.5.0 default).
 Per landing: the ACL force in the first interval after t1, the largest ACL force before IGC
 (either knee), the activations of the vasti at t1, the peaks after IGC, J2, class, iterations.
-Saves bench/results/muscle_start.json.
+Saves bench/archive/results/muscle_start.json.
 
-    python bench/muscle_start.py [--n 6] [--seed 1] [--workdir bench/work/mesh_convergence]
+    python bench/archive/muscle_start.py [--n 6] [--seed 1] [--workdir bench/work/mesh_convergence]
 """
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench/: benchio.py
 from benchio import REPO, save_json  # noqa: E402
 
 PAPER_SD = {"trunk": 9.2, "hip": 9.4, "knee": 8.7, "ankle": 5.2}  # deg, Barone et al. 1999 via the paper
@@ -36,7 +36,7 @@ def main(argv=None) -> int:
     ap.add_argument("--n", type=int, default=6)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--workdir", default=str(REPO / "bench" / "work" / "mesh_convergence"))
-    ap.add_argument("--out", default=str(REPO / "bench" / "results" / "muscle_start.json"))
+    ap.add_argument("--out", default=str(REPO / "bench" / "archive" / "results" / "muscle_start.json"))
     a = ap.parse_args(argv)
     from skiacl.data import load_recording
     from skiacl.model import SkierModel

@@ -10,8 +10,8 @@ starts are solved with the same OP_per (OP_per(0)'s multipliers, today's IPOPT o
 compared landing by landing: iterations, CPU seconds, J2, peak ACL, and the dynamics violation of
 the start over the flight.
 
-    python bench/flight_warmstart.py --config config/paper.yaml --reference REF.h5 [--n 6] [--first 0]
-                                     [--out bench/results/flight_warmstart.json]
+    python bench/archive/flight_warmstart.py --config config/paper.yaml --reference REF.h5 [--n 6] [--first 0]
+                                     [--out bench/archive/results/flight_warmstart.json]
 
 The landings are bench/solve.py's (same seed, the paper's SDs). One thread per process.
 """
@@ -31,7 +31,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))  # solve.py (the same landings and loading) and benchio.py
+sys.path.insert(0, str(HERE.parent))  # bench/: solve.py (the same landings and loading) and benchio.py
 
 
 def midpoint_step(model):

@@ -1,10 +1,10 @@
 """OP_ref and OP_per(0) on several meshes (issue 12): peak ACL force per knee and its terms at the
 peak, touchdown time and the landing height from the solution, per mesh step.
 
-    python bench/reference_mesh.py [--config config/config.yaml] [--steps 0.02 0.01 0.005]
+    python bench/archive/reference_mesh.py [--config config/config.yaml] [--steps 0.02 0.01 0.005]
 
 Each step solves OP_ref (and OP_per(0) from it) on the config's horizon with ``ocp.mesh_step``
-replaced; prints the coherence lines and saves bench/results/reference_mesh.json. One thread.
+replaced; prints the coherence lines and saves bench/archive/results/reference_mesh.json. One thread.
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench/: benchio.py
 from benchio import save_json  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "results" / "reference_mesh.json"

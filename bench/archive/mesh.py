@@ -7,9 +7,9 @@ warm start, and every landing is solved with the default (tuned) settings. The t
 peak ACL force per knee and mesh, its relative difference from the finest mesh, and whether the
 injury-prone classification (peak > threshold in either knee) agrees with the finest mesh's.
 
-    python bench/mesh.py --reference REF.h5 [--steps 0.02 0.01 0.005] [--n 8] [--seed 1]
+    python bench/archive/mesh.py --reference REF.h5 [--steps 0.02 0.01 0.005] [--n 8] [--seed 1]
 
-Saves bench/results/mesh.json and prints the table. One thread.
+Saves bench/archive/results/mesh.json and prints the table. One thread.
 """
 from __future__ import annotations
 
@@ -20,8 +20,11 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import json  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench/: benchio.py
 
 import numpy as np  # noqa: E402
 
