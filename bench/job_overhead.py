@@ -192,19 +192,22 @@ def main(argv: list[str] | None = None) -> dict:
     args = ap.parse_args(argv)
     load0 = os.getloadavg()
     t0 = time.perf_counter()
+    # the revisions resolved once, before anything is measured (a branch may move meanwhile)
+    commit = git_commit()
+    before_commit = _git("rev-parse", args.before)
+    after_commit = _git("rev-parse", args.after) if args.after else commit
     with contextlib.ExitStack() as stack:
-        trees = {"before": stack.enter_context(worktree(args.before))}
-        trees["after"] = stack.enter_context(worktree(args.after)) if args.after else REPO
+        trees = {"before": stack.enter_context(worktree(before_commit))}
+        trees["after"] = stack.enter_context(worktree(after_commit)) if args.after else REPO
         imports, base = measure_imports(trees, args.repeats)
     yml = measure_yaml(args.yaml_repeats)
-    after_commit = _git("rev-parse", args.after) if args.after else git_commit()
     out = {
         "benchmark": "job_overhead",
         "what": "wall time of a fresh `python -c 'import skiacl.jobs.<m>'` (median of repeats, ms) at two "
                 "revisions measured in one run, imports alternating; YAML parse times (median, ms)",
         "versions": versions(),
-        "git_commit": git_commit(),
-        "before": {"rev": args.before, "commit": _git("rev-parse", args.before)},
+        "git_commit": commit,
+        "before": {"rev": args.before, "commit": before_commit},
         "after": {"rev": args.after or "working tree", "commit": after_commit},
         "repeats": args.repeats,
         "cpu_count": os.cpu_count(),
