@@ -1,5 +1,6 @@
 """Command-line entry points (thin: each calls library functions).
 
+    ```text
     python -m skiacl model-info [--model config/model.yaml]
     python -m skiacl solve-reference [--config FILE ...] [--recording PATH] [--preset P] [--columns FILE] --out FILE
     python -m skiacl check-recording [--config FILE ...] [--recording PATH] [--preset P] [--columns FILE]
@@ -10,6 +11,7 @@
                              --out FILE.gif|FILE.mp4 [--fps F] [--duration S] [--start S] [--end S]
     python -m skiacl solve-landing --config config/test.yaml --index 2 [--print-level 5]
                                    [--variant base] [--results results]
+    ```
 """
 from __future__ import annotations
 
