@@ -7,9 +7,10 @@ directory and is found through ``SLURM_CONF``; munged runs on its own socket wit
 ``NodeAddr=127.0.0.1``, so no host name has to resolve. Several clusters (or a system one) can run
 side by side.
 
-One catch (shared/notes/slurm-single-node.md): ``snakemake-executor-plugin-slurm-jobstep`` drops
-``SLURM_CONF`` (and most ``SLURM_*`` variables) before the ``srun`` it runs inside each job, so that
-``srun`` would look for /etc/slurm/slurm.conf. :meth:`LocalSlurm.env` therefore puts a directory
+One catch, seen with ``snakemake-executor-plugin-slurm-jobstep`` 0.6.1 (the SLURM plugins clear
+``SLURM_*`` variables inside a job: snakemake/snakemake-executor-plugin-slurm pull request 137 and
+issue 164): the job-step plugin drops ``SLURM_CONF`` (and most ``SLURM_*`` variables) before the
+``srun`` it runs inside each job, so that ``srun`` would look for /etc/slurm/slurm.conf. :meth:`LocalSlurm.env` therefore puts a directory
 first on ``PATH`` whose ``srun`` exports ``SLURM_CONF`` and calls the real one; jobs inherit
 ``PATH`` (the plugin submits with ``--export=ALL``). Array tasks do not use that ``srun``.
 
