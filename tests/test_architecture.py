@@ -1,4 +1,4 @@
-"""The package's shape (README "Architecture"): rules that import-linter does not check.
+"""The package's shape (docs/dev/architecture.md): rules that import-linter does not check.
 
 The layers and the absence of cycles are import-linter's contracts in pyproject.toml, run by .ci/run
 (`lint-imports`); these tests check what it cannot see: no module takes a private name (one that

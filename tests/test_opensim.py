@@ -766,8 +766,9 @@ def test_export_medoids_rule_function(tmp_path, solved_files):
 
 @pytest.mark.parametrize("preset", ["gait2392", "rajagopal2015", "moco"])
 def test_opensim_example_round_trip(tmp_path, preset):
-    """The README's commands: opensim-example writes the shipped SYNTHETIC landing in OpenSim's
-    frame under a preset; check-recording with that preset and the ground frame gives it back."""
+    """The documented commands (README, docs/guide/recordings.md): opensim-example writes the
+    shipped SYNTHETIC landing in OpenSim's frame under a preset; check-recording with that preset
+    and the ground frame gives it back."""
     shipped = load_recording(REPO_ROOT / "data" / "recordings" / "synthetic_landing.csv")
     out = tmp_path / f"my_{preset}.mot"
     r = cli("opensim-example", "--preset", preset, "--out", str(out))

@@ -6,8 +6,8 @@ Faults injected, and what must hold:
 * **SIGKILL** of the whole Snakemake process group while shards are being solved, after one of
   them finished; a **second Snakemake** started on the same directory while the first runs. The
   second is refused by Snakemake's lock and changes nothing; after the kill the lock is stale, so
-  the same command is refused too, with the hint to unlock. The documented resume (README, "When
-  things go wrong"): ``snakemake --unlock <same arguments>``, then the same command. It completes,
+  the same command is refused too, with the hint to unlock. The documented resume (docs/guide/troubleshooting.md,
+  "Resume after a crash"): ``snakemake --unlock <same arguments>``, then the same command. It completes,
   re-solves exactly the shards that had not finished (the finished ones keep their bytes and
   mtimes), leaves no temporary file, and the merged landings are bitwise those of the
   uninterrupted run.

@@ -438,5 +438,5 @@ def test_bad_config_fails_before_any_solve(tmp_path, bad, key):
 
 
 def test_report_timings(study):
-    """Not a check: prints the timings measured in this module (see README, Running the study)."""
+    """Not a check: prints the timings measured in this module (see docs/guide/cost.md)."""
     print("\n" + "\n".join(f"[timing] {k}: {v:.1f} s" for k, v in TIMINGS.items()))

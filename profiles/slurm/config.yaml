@@ -4,7 +4,7 @@
 #     .venv/bin/snakemake --workflow-profile profiles/slurm --configfile config/paper.yaml
 #
 # It replaces profiles/default (Snakemake applies one workflow profile), so the settings of that
-# profile that matter on a cluster are repeated here. README "Running on a cluster" explains the
+# profile that matter on a cluster are repeated here. docs/guide/cluster.md explains the
 # choices; tests/test_slurm.py runs the tiny config through this profile on a real (local)
 # slurmctld + slurmd.
 #

@@ -1,4 +1,4 @@
-# Steps 3 and 4 of the study: classification and statistics (method.md, Steps 3-4).
+# Steps 3 and 4 of the study: classification and statistics (docs/method/study.md, Steps 3-4).
 
 
 rule classify:

@@ -1,4 +1,4 @@
-# Step 2 of the study: perturbations and the sharded OP_per solves (method.md, Step 2).
+# Step 2 of the study: perturbations and the sharded OP_per solves (docs/method/study.md, Step 2).
 
 
 rule perturbations:

@@ -1,4 +1,4 @@
-# Step 1 of the study: the recorded landing and OP_ref (method.md, Step 1).
+# Step 1 of the study: the recorded landing and OP_ref (docs/method/study.md, Step 1).
 
 
 rule recording:

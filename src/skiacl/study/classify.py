@@ -1,4 +1,4 @@
-"""Injury-prone classification (method.md, Step 3) and the study's counts.
+"""Injury-prone classification (docs/method/study.md, Step 3) and the study's counts.
 
 A landing is *included* in the analysis when its solve converged or reached IPOPT's acceptable
 level (``status`` in :data:`OK_STATUS`); failed landings are kept in the table but excluded

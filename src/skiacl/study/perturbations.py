@@ -1,4 +1,4 @@
-"""Random posture perturbations of the Monte Carlo study (method.md, Step 2).
+"""Random posture perturbations of the Monte Carlo study (docs/method/study.md, Step 2).
 
 Landing ``i`` of a study with root seed ``s`` draws its perturbation from its own generator,
 ``numpy.random.default_rng(numpy.random.SeedSequence(s, spawn_key=(i,)))``, which is the same

@@ -1,4 +1,4 @@
-"""Posture variables at initial ground contact and the paper's Tables 1 and 2 (method.md, Step 4).
+"""Posture variables at initial ground contact and the paper's Tables 1 and 2 (docs/method/study.md, Step 4).
 
 Posture variables per landing (degrees, paper convention: flexion +, trunk forward lean +):
 ``trunk``; ``hip_p``, ``knee_p``, ``ankle_p`` of the leg with the (larger) peak ACL force;
