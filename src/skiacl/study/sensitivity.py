@@ -36,6 +36,8 @@ class ParamSpec:
     resolve: bool = True
 
 
+# "spec" in a basis: the ranges each [estimate] was chosen in, docs/method/estimates.md (as in
+# config/model.yaml's sources)
 DEFAULT_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("acl.tibial_slope", 5.0, 11.0, "deg", "8.2 +- 2.8 deg on radiographs (Hudek 2009)", False),
     ParamSpec("acl.slope_compression", "net", "none", "-", "the other two forms of the slope term", False),
