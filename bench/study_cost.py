@@ -46,7 +46,7 @@ CERT = re.compile(r"^certify_(?!branch|tie)([a-z_]+):[^:]*:.*:it=(-?\d+)$")
 AUDIT = re.compile(r"^audit_([a-z_]+):[^:]*:.*:it=(-?\d+)$")
 #: 0.8.0 agreeing with itself when only MUMPS's ordering changed (the noise floor variant of
 #: issue 21's demonstration, landings 0-39: 37 of the 38 paired landings kept their class;
-#: README 0.8.0, "Comparing variants")
+#: docs/results/sweep.md, "Interim, landings 0-39")
 NOISE_FLOOR = {"same_class": 37, "n_paired": 38, "source": "issue 21's demonstration, landings 0-39 (skiacl 0.8.0)"}
 
 

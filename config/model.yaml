@@ -8,7 +8,7 @@
 #             reference manual (van den Bogert 2010); the same numbers in csu-hmc/gait2d
 #             (examples/example_constants.yml) and BioMAC-Sim-Toolbox gait2dc_par.xls.
 #   paper   = Heinrich, Mössner, van den Bogert, Nachbauer et al. 2019, CMBBE 22(1):3-10.
-#   spec    = ../shared/spec/parameters.md of this project (collects the estimates' ranges).
+#   spec    = docs/method/estimates.md, "Ranges of the estimates" (the range each [estimate] was chosen in; "spec 2" is its section 2).
 
 environment:
   gravity: {value: 9.81, unit: m/s^2, source: "standard gravity (rounded)"}

@@ -1,4 +1,4 @@
-# Is the right leg's larger weight in the risk model (README, "What raises the risk") a property of
+# Is the right leg's larger weight in the risk model (docs/results/study200.md, "One knee at a time") a property of
 # the SYNTHETIC recording's small left-right asymmetry? The same study on the recording without
 # its legs' seeded offsets (data/recordings/synthetic_landing_symmetric.csv: asymmetry_deg 0, the
 # same seed and noise; the trunk and the hip's path unchanged), paired landing by landing with

@@ -271,8 +271,9 @@ def test_readme_names_no_earlier_version_outside_its_generated_blocks():
 
 
 def test_docs_cite_nothing_outside_the_repository():
-    # (config/README.md mirrors the config schema, whose owner replaces its citation of shared/notes)
-    files = [ROOT / "README.md", ROOT / "tests/slurm_cluster.py"]
+    files = [ROOT / "README.md", ROOT / "tests/slurm_cluster.py", ROOT / "config/README.md",
+             ROOT / "config/model.yaml", ROOT / "config/schema/config.schema.yaml"]
+    files += [p for p in (ROOT / "src" / "skiacl").rglob("*.py")]
     files += [p for p in DOCS.rglob("*") if p.suffix in (".md", ".py") and "__pycache__" not in p.parts]
     bad = [str(p.relative_to(ROOT)) for p in files
            if re.search(r"\.\./shared/|\bshared/(notes|spec)/", p.read_text())]

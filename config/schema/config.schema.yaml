@@ -299,8 +299,8 @@ properties:
           enabled: {type: boolean, default: false, description: "refine every landing around its IGC"}
           fine_steps:
             description: >-
-              the window's step (s) of each refinement level, decreasing; each the study step
-              halved a whole number of times (checked when OP_per is built)
+              the window's step (s) of each refinement level, strictly decreasing; each the study
+              step halved a whole number (>= 1) of times (checked when the config is parsed)
             type: array
             items: {type: number, exclusiveMinimum: 0}
             minItems: 1
@@ -310,8 +310,9 @@ properties:
               refined window [before, after] the landing's IGC on the study mesh (s), widened outward
               to the study mesh's nodes. [estimate]: 40 ms before covers the IGC's shift between
               meshes (up to one 20 ms interval, bench/results/mesh_convergence.json); 80 ms after
-              covers the ACL peak (10-30 ms after IGC, Heinrich et al. 2019) and the unsprung
-              foot-boot-ski deceleration (10-20 ms, shared/notes/mesh-refinement.md)
+              covers the ACL peak (10-30 ms after IGC, Heinrich et al. 2019) and the largest snow
+              force, when the unsprung foot, boot and ski decelerate ([estimate]: 10-20 ms after
+              contact; docs/method/refinement.md)
             type: array
             items: {type: number, minimum: 0}
             minItems: 2
@@ -416,7 +417,7 @@ properties:
             items: {type: string}
             default: ["-O1"]
   study:
-    description: The Monte Carlo study around the reference landing (method.md, Steps 2-4).
+    description: The Monte Carlo study around the reference landing (docs/method/study.md, Steps 2-4).
     type: object
     default: {}
     additionalProperties: false
@@ -424,8 +425,8 @@ properties:
       n:
         description: >-
           number of perturbed landings (the paper has 1000). At most 1000000: each landing is one
-          OP_per solve (median 21 s of CPU on the default mesh, 56 s on the paper's: README), so
-          10^6 landings are 1-2 CPU-years, every shard reads the whole perturbation table (n
+          OP_per solve with its refinement and certification (docs/guide/cost.md), so
+          10^6 landings are years of CPU, every shard reads the whole perturbation table (n
           rows), and the 95 % Clopper-Pearson interval of the injury-prone fraction is then
           narrower than +-0.1 percentage points
         type: integer

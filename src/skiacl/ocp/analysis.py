@@ -77,7 +77,7 @@ def landing_height(model: SkierModel, X: np.ndarray, t: np.ndarray, t_igc: float
     slope at initial ground contact ``t_igc`` (s), v_n: the equivalent drop height v_n^2 / (2 g)
     (the height of a drop onto level ground with the same impact velocity: Schindelwig et al.
     2015's equivalent landing height; the definition the paper's 1.29 m and the recordings'
-    metadata use, data.md) and, beside it, v_n^2 / (2 g cos a), the fall height under the normal
+    metadata use; docs/method/study.md, Step 1) and, beside it, v_n^2 / (2 g cos a), the fall height under the normal
     component of gravity. Returns {"normal_velocity_m_s", "landing_height_m",
     "landing_height_slope_normal_m"} (NaN without a touchdown)."""
     nan = float("nan")

@@ -1,6 +1,6 @@
 """Certification: the lowest-J2 solution for the landings whose class the choice of optimum can change.
 
-OP_per is the landing of lowest J2 (method.md); the study's solve path reaches one local optimum.
+OP_per is the landing of lowest J2 (docs/method/study.md, Step 2); the study's solve path reaches one local optimum.
 Far from the threshold the choice of optimum does not change a landing's class; near it, it can
 (``bench/certify_band.py`` measures how far a lower-J2 optimum moves the peak). A landing is
 certified when

@@ -21,7 +21,7 @@ Continuation (:func:`solve_continuation`) follows the path s*eps, s from 0 to 1,
 each step is predicted with the tangent at the current solution (primal and dual, clipped to the
 bounds) and corrected by IPOPT warm-started from it (OP_per's warm-start options); a failed
 corrector halves the step; the number of corrector solves is bounded. The study's solution of a landing is the local
-optimum on the branch continuously connected to OP_per(0) (README, docs/glossary.md).
+optimum on the branch continuously connected to OP_per(0) (docs/method/ocp.md, docs/glossary.md).
 
 ``problem`` arguments are :class:`skiacl.ocp.perturbed.PerturbedProblem` objects (that module
 builds on this one, so it is not imported here).

@@ -1,6 +1,6 @@
 """Multi-start solves of the classification-stability audit: a landing solved again from other starts.
 
-OP_per has several local optima (README, Known limitations), so a landing's classification can be a
+OP_per has several local optima (docs/method/limitations.md), so a landing's classification can be a
 property of the solver's path. The audit re-solves a seeded sample of the landings
 (:func:`skiacl.study.audit.audit_sample`) from each of these starts and records J2, the peak ACL
 forces and the status of each, next to the study's own solution:

@@ -16,8 +16,8 @@ solved first on the study mesh (level 0), then again on meshes refined around *i
   before, or after the last of ``fine_steps``.
 
 The landing's numerical error estimate is the last change of each knee's peak between levels
-(``|P_L - P_{L-1}|``, the conservative error bar of shared/notes/mesh-refinement.md when the
-order of convergence is unknown); a landing whose threshold test could flip within that error is
+(``|P_L - P_{L-1}|``: the conservative error bar when the order of convergence is unknown, as
+Richardson extrapolation gives it, e.g. Roache 1998; docs/method/refinement.md, "The error bar of a peak"); a landing whose threshold test could flip within that error is
 ``numerically_uncertain`` (:func:`numerically_uncertain`).
 
 Everything depends only on the landing's own solves, so results do not depend on how the study
@@ -65,8 +65,9 @@ class RefinementSettings:
         """Settings from the (validated) ``ocp.refinement`` mapping; missing keys keep defaults."""
         d = dict(d or {})
         out = cls(**{k: (tuple(v) if isinstance(v, list) and k != "envelope" else v) for k, v in d.items()})
-        if list(out.fine_steps) != sorted(out.fine_steps, reverse=True):
-            raise ValueError(f"ocp.refinement.fine_steps = {list(out.fine_steps)}: expected decreasing steps")
+        steps = [float(v) for v in out.fine_steps]
+        if any(b >= a for a, b in zip(steps, steps[1:])):
+            raise ValueError(f"ocp.refinement.fine_steps = {list(out.fine_steps)}: expected strictly decreasing steps")
         return out
 
     def envelopes(self) -> Envelopes | None:
