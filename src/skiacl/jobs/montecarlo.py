@@ -124,9 +124,11 @@ def run_shard(out_h5: str | os.PathLike, reference_h5: str | os.PathLike, pertur
         rf, fin = res.refinement, res.final
         mesh_note = ""
         if rf is not None:
+            how = ("converged within the tolerance" if rf.converged else
+                   f"class settled by level {rf.envelope_level}'s envelope" if rf.envelope_level >= 0 else
+                   "NOT converged within the tolerance")
             mesh_note = (f" after {rf.final_level} refinement level(s), {res.iterations} iterations in all, "
-                         f"{'converged' if rf.converged else 'NOT converged'} within the tolerance, error "
-                         f"{rf.peak_error[0]:.0f}/{rf.peak_error[1]:.0f} N")
+                         f"{how}, error {rf.peak_error[0]:.0f}/{rf.peak_error[1]:.0f} N")
         log(f"landing {k + 1} of {n} (global index {i}): {rec.status} ({rec.return_status}), "
             f"{rec.iterations} iterations, {rec.wall_seconds:.1f} s; peak ACL R {fin.analysis.peak_acl[0]:.0f} N, "
             f"L {fin.analysis.peak_acl[1]:.0f} N{mesh_note}; attempts {';'.join(rec.attempts)}")
