@@ -185,6 +185,36 @@ def j2_ratios(landings: list[dict], level: int) -> dict:
             "min": float(np.min(allr)), "j2_ratio": math.floor(float(np.min(allr)) * 100) / 100}
 
 
+def start_ranking() -> dict:
+    """How often the certification's candidates (the branch and the starts, bench/results/
+    certify_band.jsonl with the branches of the 200-landing study) rank on the study mesh (level 0)
+    as they rank refined: the lowest-J2 candidate the same, and every pair in the same order."""
+    import pandas as pd
+    c = pd.read_csv(RESULTS / "study200" / "classification.csv").set_index("index")
+    seen, same_low, n_low, pairs_same, n_pairs = set(), 0, 0, 0, 0
+    for r in read_jsonl(RESULTS / "certify_band.jsonl"):
+        i = int(r["index"])
+        if i in seen or i not in c.index or c.loc[i, "status"] not in OK:
+            continue
+        seen.add(i)
+        cand = {"branch": (float(c.loc[i, "study_mesh_objective"]), float(c.loc[i, "objective"]))}
+        for st in r["starts"]:
+            if st["status"] in OK and np.isfinite(st.get("j2", np.nan)):
+                cand[st["start"]] = (float(st["j2_study_mesh"]), float(st["j2"]))
+        if len(cand) < 2:
+            continue
+        n_low += 1
+        same_low += min(cand, key=lambda k: cand[k][0]) == min(cand, key=lambda k: cand[k][1])
+        names = sorted(cand)
+        for a_i, a in enumerate(names):
+            for b in names[a_i + 1:]:
+                n_pairs += 1
+                pairs_same += (cand[a][0] < cand[b][0]) == (cand[a][1] < cand[b][1])
+    return {"n_landings": n_low, "lowest_same_on_level0": same_low, "n_pairs": n_pairs,
+            "pairs_same_order_on_level0": pairs_same,
+            "what": "candidates: the branch (its level-0 and last-level J2) and each converged start"}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--validate", nargs="*", default=[], help="held-out studies (landings.h5 or results dirs)")
@@ -197,7 +227,7 @@ def main(argv=None) -> int:
            "fitted_on": {"study200": sum(L["source"] == "study200" for L in fit_on),
                          "mesh_convergence_adaptive": sum(L["source"] == "mesh_convergence" for L in fit_on)},
            "levels": env, "j2_ratio": [j2_ratios(fit_on, 0), j2_ratios(fit_on, 1)],
-           "versions": package_versions()}
+           "start_ranking": start_ranking(), "versions": package_versions()}
     for lvl, jr in zip(env, out["j2_ratio"]):
         lvl["j2_ratio"] = jr["j2_ratio"]
     out["config"] = [{"up": lvl["up"], "down": lvl["down"], "j2_ratio": lvl["j2_ratio"]} for lvl in env]
@@ -216,6 +246,7 @@ def main(argv=None) -> int:
               f"fall <= {lvl['down'][0]:g} + {lvl['down'][1]:g} P (N); holds {lvl['held']} of {lvl['n_knees']} knees")
     print("J2 ratio last/level:", json.dumps(out["j2_ratio"]))
     print("config (ocp.refinement.envelope.levels):", json.dumps(out["config"]))
+    print("ranking of the certification's candidates on level 0 vs refined:", json.dumps(out["start_ranking"]))
     if "validation" in out:
         print("held-out:", json.dumps({k: v for k, v in out["validation"].items() if k != "studies"}))
     print(f"wrote {a.out}")
