@@ -17,10 +17,8 @@ recording:
 # Optimal-control settings. The default study uses a coarse mesh (20 ms) on the paper-like horizon
 # (touchdown - 0.12 s to touchdown + 0.4 s; with + 0.2 s, 4 of 20 OP_per solves were infeasible)
 # so that it finishes in minutes; config/paper.yaml uses a 10 ms mesh
-# (touchdown - 0.15 s to + 0.4 s). Measured (version 0.4.0, `snakemake --cores 2` on a machine shared
-# with other jobs): OP_ref 425 IPOPT iterations, 48 s; OP_per(0) 295 iterations, 33 s; OP_per median
-# 326 iterations and 21 s wall, at most 166 s; the whole study 12 min (0.3.0 alone on the machine:
-# OP_ref 1500 iterations, 87 s, the study 6 min).
+# (touchdown - 0.15 s to + 0.4 s). What a landing costs with refinement and certification:
+# bench/results/study_cost.json (bench/study_cost.py; docs/guide/cost.md).
 ocp:
   mesh_step: 0.02
   reference_before_touchdown: 0.12
@@ -29,6 +27,9 @@ ocp:
   # the 20 ms mesh, then again with 5 ms and 2.5 ms steps over [IGC - 40 ms, IGC + 80 ms] of their
   # own IGC, until the deciding peak and J2 change by <= 5 %; the last change is the landing's
   # numerical error bar. Its agreement with the finest meshes: bench/results/mesh_convergence.json.
+  # A landing stops refining once its class is settled within its level's mesh-error envelope
+  # (outside the certification band: ocp.refinement.envelope, bench/results/refine_envelope.json);
+  # its error bar is then that envelope, labelled so (classification.csv, column error_bar).
   refinement: {enabled: true}
 
 study:
