@@ -29,9 +29,18 @@ import jsonnum as N  # noqa: E402
 README = N.ROOT / "README.md"
 STUDY_COST = "bench/results/study_cost.json"
 DEFAULT_STUDY = "bench/results/certify_default_study.json"  # also docs/results/default.md
+#: the current version's default study, run from a fresh clone with the README's first command
+#: (its results/base/summary.json, and run.json: the command's measured seconds)
+CURRENT = "bench/results/default_study/summary.json"
+CURRENT_RUN = "bench/results/default_study/run.json"
 
 
 def block_time() -> str:
+    if N.exists(CURRENT_RUN):
+        return (f"Time on 2 cores: the main job took **{N.text(CURRENT_RUN, 'total_min', 0)} min** from a fresh clone, "
+                f"the install included ({N.text(CURRENT_RUN, 'install_s', 0)} s of it; skiacl "
+                f"{N.resolve(CURRENT_RUN, 'skiacl_version')}, `{CURRENT_RUN}`: "
+                f"{N.resolve(CURRENT_RUN, 'conditions')}); the tests about 12 min (`bash .ci/run`).")
     if N.exists(STUDY_COST):
         est = N.estimate(STUDY_COST, "new.mean_cpu_per_landing_s", 24, 2, "reference_wall_s", "min")
         return (f"Time on 2 cores: **about {N.fmt(est, 0)} min** for the main job's study, estimated from "
@@ -50,6 +59,27 @@ def _full_study_cost() -> bool:
 
 
 def block_summary() -> str:
+    if N.exists(CURRENT):  # the current version's default study, run from a fresh clone
+        C = CURRENT
+
+        def c(key, digits=None, scale=1.0):
+            return N.text(C, key, digits, scale)
+
+        def cp(key):
+            return c(key, 1, 100.0)
+
+        return "\n".join([
+            f"- **{c('n_injury_prone')} of {c('n_included')} included landings are injury prone: {cp('fraction')} %**"
+            f" ({c('n_total')} solved; {c('n_failed')} failed, excluded from the fraction, counted both ways in "
+            "its numerical bounds);",
+            f"- sampling interval (Clopper–Pearson 95 %) **{cp('ci_low')}–{cp('ci_high')} %**; numerical bounds "
+            f"**{cp('fraction_numerical_low')}–{cp('fraction_numerical_high')} %** "
+            f"({c('n_numerically_uncertain')} landing(s) numerically uncertain);",
+            f"- {c('n_certified')} landings certified near the threshold, {c('n_certify_class_changed')} changed class; "
+            f"error bars: {c('n_error_measured')} measured, {c('n_error_enveloped')} from the mesh-error envelope.",
+            "",
+            f"From `{C}` (the default study, skiacl {N.resolve(C, 'provenance.versions.skiacl')}; SYNTHETIC recording).",
+        ])
     if _full_study_cost():  # the current pipeline's own default study (bench/study_cost.py)
         C = STUDY_COST
 

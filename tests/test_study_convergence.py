@@ -76,3 +76,19 @@ def test_running_numerical_bounds_count_the_uncertain_landings_and_end_at_the_su
     c = convergence_caption(True, t, 0.95)
     assert "Dark band: the numerical bounds, the 2 landings whose class could flip" in c and "finally 50.0-100.0 %" in c
     assert "the numerical bounds are the fraction" in convergence_caption(True, running_fraction(_table()), 0.95)
+
+
+def test_running_bounds_count_failed_landings_both_ways_and_end_at_the_summarys():
+    """With the failed landing 2 listed as failed (0.9.0's summary counts failed landings both
+    ways), by hand: after it, low = 1/3 (landing 0 of 0, 1, 2), high = 3/3; at the end they equal
+    numerical_bounds(failed_both_ways=True) of the whole table."""
+    from skiacl.study.classify import numerical_bounds
+    df = _table().assign(numerically_uncertain=[True, False, False, True, False])
+    t = running_fraction(df, 0.95, uncertain=[1, 3], failed=[2])
+    assert t["fraction_numerical_low"].tolist() == pytest.approx([1.0, 0.5, 1 / 3, 1 / 4, 2 / 5])
+    assert t["fraction_numerical_high"].tolist() == pytest.approx([1.0, 1.0, 1.0, 1.0, 1.0])
+    b = numerical_bounds(df, (), 0.95, failed_both_ways=True)
+    assert b["failed_in_bounds_indices"] == [2]
+    last = t.iloc[-1]
+    assert (last["fraction_numerical_low"], last["fraction_numerical_high"]) == \
+        pytest.approx((b["fraction_numerical_low"], b["fraction_numerical_high"]))

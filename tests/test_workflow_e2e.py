@@ -203,8 +203,10 @@ def check_classification(tree: Path, variant: str, threshold: float) -> pd.DataF
     unc = ok & ((known & (lo <= threshold) & (hi > threshold)) | ~known)
     np.testing.assert_array_equal(c["numerically_uncertain"].to_numpy(bool), unc)
     assert s["numerical_error_estimated"] and s["n_numerically_uncertain"] == int(unc.sum())
+    # the failed landings count both ways in the bounds (0.9.0): as not prone low, as prone high
     assert s["n_injury_prone_numerical_low"] == int((prone & ~unc).sum())
-    assert s["n_injury_prone_numerical_high"] == int((prone | unc).sum())
+    assert s["n_injury_prone_numerical_high"] == int((prone | unc | ~ok).sum())
+    assert s["n_failed_in_bounds"] == int((~ok).sum())
     if ok.any():
         from scipy.stats import binomtest
         ci = binomtest(int(prone.sum()), int(ok.sum())).proportion_ci(0.95, method="exact")

@@ -230,7 +230,8 @@ def run_fig_convergence(classification_csv, recording_json, out_pdf, caption_txt
     and, given the classify job's ``summary_json``, its running numerical bounds (the landings of
     its ``numerically_uncertain_indices``)."""
     synthetic, note = figure_context(recording_json)
-    unc = read_json(summary_json).get("numerically_uncertain_indices", []) if summary_json is not None else ()
-    table = running_fraction(read_classification(classification_csv), float(confidence), uncertain=unc)
+    summ = read_json(summary_json) if summary_json is not None else {}
+    unc, failed = summ.get("numerically_uncertain_indices", []), summ.get("failed_in_bounds_indices", [])
+    table = running_fraction(read_classification(classification_csv), float(confidence), uncertain=unc, failed=failed)
     fig = fig_convergence(table, caption_note=note, confidence=float(confidence))
     save_outputs(fig, out_pdf, caption_txt, convergence_caption(synthetic, table, float(confidence)), dpi, log)
