@@ -350,7 +350,9 @@ def test_certification_runs_on_the_stored_shards_and_solves_nothing_else(study, 
     from skiacl.study.store import read_landings
     tree = copy_study(study, tmp_path / "certify")
     cfg = yaml.safe_load((tree / CONFIG).read_text())
-    cfg["study"]["certify"] = {"enabled": True, "band": [0.0, 1000.0], "starts": ["reference"]}
+    # (failed landings are not solved from the starts here: that path is tested with stand-ins in
+    # tests/test_certify.py, and the tiny study's failed landings would cost CI a cold solve each)
+    cfg["study"]["certify"] = {"enabled": True, "band": [0.0, 1000.0], "starts": ["reference"], "failed": False}
     (tree / "config/certify.yaml").write_text(yaml.safe_dump(cfg))
     args = ("results/base/landings.h5", "--configfile", "config/certify.yaml")
     r = run(tree, *args, label="certification of the tiny study: 2 certify jobs + merge")
