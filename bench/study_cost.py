@@ -154,6 +154,7 @@ def design(results: Path, threshold: float, shards: list[int] | None = None) -> 
     ref = bm.get("reference", {})
     out = {"n_landings": n, "mean_cpu_per_landing_s": (tot_shard + tot_cert) / n,
            "median_cpu_per_landing_s": float(np.median(cpu_landing)) if cpu_landing else float("nan"),
+           "median_over": "the shard jobs: each shard's and its certify job's CPU over its landings",
            "shard_cpu_s": tot_shard, "certify_cpu_s": tot_cert,
            "shard_cpu_per_landing_s": tot_shard / n, "certify_cpu_per_landing_s": tot_cert / n,
            "iterations_per_landing": it_all / n, "cpu_per_iteration_ms": 1e3 * cpu_per_it,
@@ -182,7 +183,7 @@ def compare(old, new, threshold: float) -> dict:
     """The answer of the two designs, landing by landing (issue 34's definitions)."""
     o, n = old.set_index("index"), new.set_index("index")
     common = [i for i in o.index if i in n.index]
-    rows, improved, agree, not_higher, both = [], [], 0, 0, 0
+    rows, improved, agree, not_higher, both, same_all = [], [], 0, 0, 0, 0
     for i in common:
         a, b = o.loc[i], n.loc[i]
         if not (bool(a["included"]) and bool(b["included"])):
@@ -195,6 +196,7 @@ def compare(old, new, threshold: float) -> dict:
         tol = SAME_J2 * abs(j2a) + abs(ea) + abs(eb)
         lower = j2b < j2a - tol
         same = bool(a["injury_prone"]) == bool(b["injury_prone"])
+        same_all += int(same)
         if j2b <= j2a + tol:
             not_higher += 1
         if lower:
@@ -212,6 +214,7 @@ def compare(old, new, threshold: float) -> dict:
     floor = NOISE_FLOOR["same_class"] / NOISE_FLOOR["n_paired"]
     return {"n_compared": n_cmp, "n_both_included": both, "n_common": len(common),
             "class_agreement": agree / n_cmp if n_cmp else float("nan"), "n_same_class": agree,
+            "class_agreement_all": same_all / both if both else float("nan"), "n_same_class_all": same_all,
             "n_improved": len(improved), "improved": improved,
             "j2_not_higher_fraction": not_higher / both if both else float("nan"),
             "noise_floor": {**NOISE_FLOOR, "agreement": floor},
@@ -226,6 +229,7 @@ def main(argv=None) -> int:
     ap.add_argument("--threshold", type=float, default=2000.0)
     ap.add_argument("--cores", type=int, default=2, help="cores of the extrapolation to n = 1000")
     ap.add_argument("--out", type=Path, default=REPO / "bench" / "results" / "study_cost.json")
+    ap.add_argument("--note", default="", help="what the two runs were (stored in the JSON)")
     ap.add_argument("--finished-shards", action="store_true",
                     help="compare the shards both runs have certified (runs still going), not landings.h5")
     a = ap.parse_args(argv)
@@ -247,8 +251,9 @@ def main(argv=None) -> int:
         ext[name] = {"n": 1000, "cores": a.cores,
                      "hours": (ref + 1000 * d["mean_cpu_per_landing_s"] / a.cores) / 3600.0,
                      "how": "reference job's wall time + 1000 x mean CPU per landing / cores"}
-    out = {"benchmark": "study_cost", "old": old, "new": new,
+    out = {"benchmark": "study_cost", "note": a.note, "old": old, "new": new,
            "n_compared": cmp_["n_compared"], "class_agreement": cmp_["class_agreement"],
+           "class_agreement_all": cmp_["class_agreement_all"],
            "n_improved": cmp_["n_improved"], "j2_not_higher_fraction": cmp_["j2_not_higher_fraction"],
            "reference_wall_s": new["reference_wall_s"], "reference_cpu_s": new["reference_cpu_s"],
            "cpu_ratio_new_over_old": new["mean_cpu_per_landing_s"] / old["mean_cpu_per_landing_s"],
@@ -270,7 +275,8 @@ def main(argv=None) -> int:
     for s in ("level0", "refinement", "certification", "audit"):
         print(f"{'it/landing ' + s:28s}{_f(old['stages'][s]['iterations_per_landing']):>12s}"
               f"{_f(new['stages'][s]['iterations_per_landing']):>12s}")
-    print(f"class agreement {cmp_['n_same_class']} of {cmp_['n_compared']} ({100 * cmp_['class_agreement']:.1f} %), "
+    print(f"same class on {cmp_['n_same_class_all']} of {cmp_['n_both_included']} landings; "
+          f"class agreement {cmp_['n_same_class']} of {cmp_['n_compared']} ({100 * cmp_['class_agreement']:.1f} %), "
           f"{cmp_['n_improved']} improved; J2 not higher on {100 * cmp_['j2_not_higher_fraction']:.1f} %")
     print(f"fraction 0.8.0 {fo['n_injury_prone']}/{fo['n_included']} bounds {lo:.3f}-{hi:.3f}; "
           f"0.9.0 {fn['n_injury_prone']}/{fn['n_included']} = {fn['fraction']:.3f} (inside: {inside})")

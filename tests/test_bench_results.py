@@ -123,24 +123,21 @@ def test_certify_band_result_follows_from_its_records():
 
 
 def test_default_certification_band_holds_the_measured_band():
-    """study.certify.band's default is the side-specific measured band
-    (bench/results/certify_band_sides.json, from certify_band.json's records): its lower edge at
-    or below the bootstrap 5th percentile of the measured lower edge (at most 0.05 below it), its
-    upper edge the measured one rounded outwards (at most 0.01 wider): a new measurement must
-    come with a new default. The sides file must be the one of the committed report."""
+    """study.certify.band's default is the measured (symmetric) band rounded outwards (at most
+    0.01 wider at each edge): a new measurement must come with a new default. The side-specific
+    band of bench/results/certify_band_sides.json is what certify_band.py's ``sides`` computes from
+    the committed report's records (it was refuted as a default: the schema says why)."""
     from skiacl.config import load_study_config
     import importlib.util
     lo, hi = load_study_config(None)["study"]["certify"]["band"]
+    mlo, mhi = json.loads((REPO_ROOT / "bench" / "results" / "certify_band.json").read_text())["band"]
+    assert mlo - 0.01 <= lo <= mlo and mhi <= hi <= mhi + 0.01
     sides = json.loads((REPO_ROOT / "bench" / "results" / "certify_band_sides.json").read_text())
     spec = importlib.util.spec_from_file_location("certify_band", REPO_ROOT / "bench" / "certify_band.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     again = mod.sides(REPO_ROOT / "bench" / "results" / "certify_band.json")
-    assert again["band"] == pytest.approx(sides["band"]) and again["band_edges_bootstrap_90pct"]["lo"] == \
-        pytest.approx(sides["band_edges_bootstrap_90pct"]["lo"])
-    boot_lo = sides["band_edges_bootstrap_90pct"]["lo"][0]
-    assert boot_lo - 0.05 <= lo <= boot_lo
-    assert sides["band"][1] <= hi <= sides["band"][1] + 0.01
+    assert again["band"] == pytest.approx(sides["band"])
 
 
 def test_certified_default_study_figures_are_consistent():

@@ -185,7 +185,7 @@ def test_shard_config_carries_the_decision():
     from skiacl.variants import reference_config, shard_config, variant_configs
     c = variant_configs(load_workflow_config())["base"]
     sc = shard_config(c, "m", "v")
-    assert sc["ocp"]["refinement"]["decision"] == {"threshold_n": 2000.0, "band": [0.8, 2.15]}
+    assert sc["ocp"]["refinement"]["decision"] == {"threshold_n": 2000.0, "band": [0.56, 2.15]}
     c2 = {**c, "study": {**c["study"], "threshold": 1500.0}}
     assert config_hash(shard_config(c2, "m", "v")) != config_hash(sc)
     assert config_hash(reference_config(c2, "m", "v")) == config_hash(reference_config(c, "m", "v"))
@@ -228,7 +228,8 @@ def test_reference_places_t1_from_the_first_level(monkeypatch):
     from skiacl.ocp import study_reference as sr
     from skiacl.ocp.settings import OcpSettings
     calls = []
-    s = OcpSettings.from_dict({"refinement": {"enabled": True}, "warm_start_from": "reference"})
+    s = OcpSettings.from_dict({"refinement": {"enabled": True, "reference_t1_from_first_level": True},
+                               "warm_start_from": "reference"})
 
     def fake_ref(tag):
         return SimpleNamespace(tag=tag, record=SimpleNamespace(ok=True), settings=s, refinement=None)

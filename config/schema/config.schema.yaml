@@ -334,6 +334,15 @@ properties:
                        description: "warm-start each level with the level before's multipliers (else primal only)"}
           cache_size: {type: integer, minimum: 1, default: 8,
                        description: "refined transcriptions kept built per process (one per distinct window)"}
+          reference_t1_from_first_level:
+            type: boolean
+            default: false
+            description: >-
+              place OP_ref's t1 node from its first refined level's touchdown instead of the last
+              level's (one solve on the finest mesh fewer: the reference job's CPU 495 s instead of
+              837 s in bench/results/study_cost.json). Off: the node moved t1 by 0.29 ms (within
+              t1_alignment_tolerance), which gives every landing another OP_per and its results
+              cannot then be compared landing by landing with a reference placed the other way
           reference_window:
             enum: [horizon, impact]
             default: horizon
@@ -527,19 +536,18 @@ properties:
           band:
             description: >-
               [lo, hi]: peak / threshold ratios of the landings certified. Measured by
-              bench/certify_band.py on 58 landings (bench/results/certify_band.json), side by
-              side (`certify_band.py sides`, bench/results/certify_band_sides.json): the
-              lowest-J2 start raised the peak by at most 305 N (0.99 regression quantile
-              305 N + 0 P) and lowered it by up to 1066 N (353 N + 0.45 P). A landing below T
-              changes class only by rising, so lo = (T - 305 N) / T = 0.85, taken at its
-              bootstrap 5th percentile 0.82 and rounded down to 0.80; one above only by falling,
-              hi = (T + 353 N) / (0.55 T) = 2.15. The symmetric envelope |dP| <= 353 N + 0.45 P
-              of version 0.8 gave [0.56, 2.15] and certified 52 % of that sample instead of 29 %
+              bench/certify_band.py (bench/results/certify_band.json): the 0.99 regression
+              quantile of how far the lowest-J2 start moves the peak, |dP| <= a + b P (58
+              landings: 353 N + 0.45 P), gives the peaks that can change class, |P - T| <= a + b P;
+              the default is that band rounded outwards to 0.01. A side-specific fit
+              (bench/results/certify_band_sides.json: rises of at most 305 N, so lo = 0.85) was
+              tried in 0.9.0 and refuted by the comparison with 0.8.0 (bench/results/study_cost.json):
+              landing 27 of the seed 20190101, at 1123 N, rose by 1838 N to its lowest-J2 optimum
             type: array
             items: {type: number, minimum: 0}
             minItems: 2
             maxItems: 2
-            default: [0.80, 2.15]
+            default: [0.56, 2.15]
           uncertain:
             description: "also certify the landings whose class could flip within their mesh error"
             type: boolean

@@ -54,6 +54,7 @@ class RefinementSettings:
     warm_duals: bool = True
     cache_size: int = 8
     reference_window: str = "horizon"
+    reference_t1_from_first_level: bool = False
     # mesh-error envelopes per level (skiacl.ocp.envelope): {"enabled", "levels": [{"up", "down", "j2_ratio"}]}
     envelope: dict | None = None
     # the class decision the envelopes settle against, set by the study (skiacl.variants.shard_config):

@@ -89,13 +89,14 @@ def solve_study_reference(model: SkierModel, data: TrackingData, s: OcpSettings,
     the study's warm start when ``warm_start_from`` is ``op_per_0`` and OP_ref converged (stored
     with the reference, so every shard starts from the same point).
 
-    With ``t1_alignment: mesh`` the first solve is refined to its first level only, t1's node is
-    placed from that touchdown, and the reference with the node is refined through every level
-    (and aligned again if its touchdown moved t1 by more than the tolerance); when no node is
-    needed, the first solve is refined through every level."""
+    With ``t1_alignment: mesh`` and ``refinement.reference_t1_from_first_level`` the first solve
+    is refined to its first level only, t1's node is placed from that touchdown, and the
+    reference with the node is refined through every level (and aligned again if its touchdown
+    moved t1 by more than the tolerance); when no node is needed, the first solve is refined
+    through every level."""
     ref = solve_reference(model, data, s, log=log)
     r = RefinementSettings.from_dict(s.refinement)
-    if s.t1_alignment == "mesh" and r.enabled and len(r.fine_steps) > 1:
+    if s.t1_alignment == "mesh" and r.enabled and len(r.fine_steps) > 1 and r.reference_t1_from_first_level:
         ref = _first_level_only(model, data, ref, log)
         if ref.record.ok:
             first = ref
