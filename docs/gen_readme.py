@@ -40,7 +40,7 @@ def block_time() -> str:
         return (f"Time on 2 cores: the main job took **{N.text(CURRENT_RUN, 'total_min', 0)} min** from a fresh clone, "
                 f"the install included ({N.text(CURRENT_RUN, 'install_s', 0)} s of it; skiacl "
                 f"{N.resolve(CURRENT_RUN, 'skiacl_version')}, `{CURRENT_RUN}`: "
-                f"{N.resolve(CURRENT_RUN, 'conditions')}); the tests about 12 min (`bash .ci/run`).")
+                f"{N.resolve(CURRENT_RUN, 'conditions')}); the tests about 10 min (`bash .ci/run`, version 0.9.0).")
     if N.exists(STUDY_COST):
         est = N.estimate(STUDY_COST, "new.mean_cpu_per_landing_s", 24, 2, "reference_wall_s", "min")
         return (f"Time on 2 cores: **about {N.fmt(est, 0)} min** for the main job's study, estimated from "
@@ -78,7 +78,7 @@ def block_summary() -> str:
             f"- {c('n_certified')} landings certified near the threshold, {c('n_certify_class_changed')} changed class; "
             f"error bars: {c('n_error_measured')} measured, {c('n_error_enveloped')} from the mesh-error envelope.",
             "",
-            f"From `{C}` (the default study, skiacl {N.resolve(C, 'provenance.versions.skiacl')}; SYNTHETIC recording).",
+            f"From `{C}` (the default study, skiacl {N.resolve(C, 'provenance.skiacl_version')}; SYNTHETIC recording).",
         ])
     if _full_study_cost():  # the current pipeline's own default study (bench/study_cost.py)
         C = STUDY_COST
