@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import re
 import sys
 from pathlib import Path
@@ -39,7 +38,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from benchio import REPO, save_json  # noqa: E402
 
 OK = ("converged", "acceptable")
-SAME_J2 = 1e-3
 LEVEL = re.compile(r"^level(\d+):[^:]*:(\d+)iv:[a-z_]+:it=(-?\d+)")
 WARM = re.compile(r"^(warm_start|homotopy_\d+/\d+|start_\d+|fallback)")
 CERT = re.compile(r"^certify_(?!branch|tie)([a-z_]+):[^:]*:.*:it=(-?\d+)$")
@@ -181,6 +179,7 @@ def fraction(df, confidence: float = 0.95, failed_both_ways: bool = False) -> di
 
 def compare(old, new, threshold: float) -> dict:
     """The answer of the two designs, landing by landing (issue 34's definitions)."""
+    from skiacl.ocp.certify import indistinguishable
     o, n = old.set_index("index"), new.set_index("index")
     common = [i for i in o.index if i in n.index]
     rows, improved, agree, not_higher, both, same_all = [], [], 0, 0, 0, 0
@@ -190,14 +189,13 @@ def compare(old, new, threshold: float) -> dict:
             rows.append({"index": int(i), "old_status": a["status"], "new_status": b["status"]})
             continue
         both += 1
-        ea = float(a["objective_error"]) if math.isfinite(float(a["objective_error"])) else 0.0
-        eb = float(b["objective_error"]) if math.isfinite(float(b["objective_error"])) else 0.0
         j2a, j2b = float(a["objective"]), float(b["objective"])
-        tol = SAME_J2 * abs(j2a) + abs(ea) + abs(eb)
-        lower = j2b < j2a - tol
+        # one optimum within IPOPT's tolerance and both J2 mesh errors: certification's own rule
+        one = indistinguishable(j2a, j2b, a["objective_error"], b["objective_error"])
+        lower = j2b < j2a and not one
         same = bool(a["injury_prone"]) == bool(b["injury_prone"])
         same_all += int(same)
-        if j2b <= j2a + tol:
+        if j2b <= j2a or one:
             not_higher += 1
         if lower:
             improved.append({"index": int(i), "j2_old": j2a, "j2_new": j2b, "class_old": bool(a["injury_prone"]),

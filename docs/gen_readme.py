@@ -58,15 +58,20 @@ def _full_study_cost() -> bool:
     return N.exists(STUDY_COST) and N.resolve(STUDY_COST, "shards_compared") == "all (landings.h5)"
 
 
+def _readers(path: str, prefix: str = ""):
+    """(number, percent) renderers of the keys under ``prefix`` of the JSON ``path``."""
+    def number(key, digits=None, scale=1.0):
+        return N.text(path, f"{prefix}{key}", digits, scale)
+
+    def percent(key):
+        return number(key, 1, 100.0)
+    return number, percent
+
+
 def block_summary() -> str:
     if N.exists(CURRENT):  # the current version's default study, run from a fresh clone
         C = CURRENT
-
-        def c(key, digits=None, scale=1.0):
-            return N.text(C, key, digits, scale)
-
-        def cp(key):
-            return c(key, 1, 100.0)
+        c, cp = _readers(C)
 
         return "\n".join([
             f"- **{c('n_injury_prone')} of {c('n_included')} included landings are injury prone: {cp('fraction')} %**"
@@ -82,12 +87,7 @@ def block_summary() -> str:
         ])
     if _full_study_cost():  # the current pipeline's own default study (bench/study_cost.py)
         C = STUDY_COST
-
-        def c(key, digits=None, scale=1.0):
-            return N.text(C, f"fraction.new.{key}", digits, scale)
-
-        def cp(key):
-            return c(key, 1, 100.0)
+        c, cp = _readers(C, "fraction.new.")
 
         return "\n".join([
             f"- **{c('n_injury_prone')} of {c('n_included')} included landings are injury prone: {cp('fraction')} %**;",
@@ -99,12 +99,7 @@ def block_summary() -> str:
             f"{N.resolve(C, 'runs.new_provenance.skiacl_version')}, compared there with the version before it).",
         ])
     S = DEFAULT_STUDY
-
-    def t(key, digits=None, scale=1.0):
-        return N.text(S, f"summary.{key}", digits, scale)
-
-    def p(key):
-        return t(key, 1, 100.0)
+    t, p = _readers(S, "summary.")
 
     return "\n".join([
         f"- **{t('n_injury_prone')} of {t('n_included')} included landings are injury prone: {p('fraction')} %**"
