@@ -21,8 +21,8 @@ sweep:
     study: {sd_deg: {trunk: 4.6, hip: 4.7, knee: 4.35, ankle: 2.6}}
   noise_floor:
     description: >-
-      base with another fill-reducing ordering in MUMPS (mumps_pivot_order 0, AMD, instead of 2,
-      AMF): the same problem, which should have the same answer; its changes against base (other
+      base with another fill-reducing ordering in MUMPS (mumps_pivot_order 0, AMD, instead of OP_per's
+      5, METIS): the same problem, which should have the same answer; its changes against base (other
       rounding, and hence often another local optimum) are the numerical noise of a paired
       comparison
     ocp: {ipopt_per: {mumps_pivot_order: 0}}

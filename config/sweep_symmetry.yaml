@@ -25,8 +25,8 @@ sweep:
     recording: {path: data/recordings/synthetic_landing_symmetric.csv}
   noise_floor:
     description: >-
-      base with another fill-reducing ordering in MUMPS (mumps_pivot_order 0, AMD, instead of 2,
-      AMF): the same problem, which should have the same answer; its changes against base (other
+      base with another fill-reducing ordering in MUMPS (mumps_pivot_order 0, AMD, instead of OP_per's
+      5, METIS): the same problem, which should have the same answer; its changes against base (other
       rounding, and hence often another local optimum) are the numerical noise of a paired
       comparison
     ocp: {ipopt_per: {mumps_pivot_order: 0}}

@@ -260,6 +260,16 @@ def test_readme_is_short_and_its_links_resolve():
         assert (ROOT / target).exists(), f"README links to {target}, which does not exist"
 
 
+def test_default_study_bench_runs_the_readmes_first_command():
+    """bench/default_study.py times what a newcomer runs: the first command of the README's
+    "The two commands", split into its parts (the install and snakemake timed apart)."""
+    sys.path.insert(0, str(ROOT / "bench"))
+    import default_study
+    cmd = default_study.readme_command(ROOT / "README.md")
+    assert cmd == 'python3 -m venv .venv && .venv/bin/pip install -e ".[workflow]" && .venv/bin/snakemake --cores 2'
+    assert [p.strip().split()[0] for p in cmd.split("&&")] == ["python3", ".venv/bin/pip", ".venv/bin/snakemake"]
+
+
 def test_readme_names_no_earlier_version_outside_its_generated_blocks():
     """History goes to docs/CHANGELOG.md: outside the blocks generated from result files (which
     say which version wrote them), the README names no version but the package's own."""

@@ -265,7 +265,7 @@ def test_one_core_and_one_shard_give_bitwise_identical_landings(tiny_study, tmp_
     """``--cores 1`` with one shard of 3 landings (solved one after the other by one OP_per) against
     ``--cores 2`` with shards of 2 and 1 landings solved side by side: every dataset of
     /landings and /trajectories is bitwise identical (content_hash). IPOPT with MUMPS on one
-    thread per job, with mumps_permuting_scaling=0 and mumps_pivot_order=2, is deterministic here:
+    thread per job, with mumps_permuting_scaling=0 and mumps_pivot_order 2 (OP_ref) and 5 (OP_per), is deterministic here:
     no tolerance is needed. (Shard size 1 is compared bitwise in the kill-and-resume test.)"""
     tree = copy_study(tiny_study, tmp_path / "one_core")
     base = tree / "results/base"

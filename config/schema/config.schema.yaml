@@ -223,7 +223,10 @@ properties:
         type: object
         default: {}
       ipopt_per:
-        description: "IPOPT options that differ for OP_per"
+        description: >-
+          IPOPT options that differ for OP_per (OP_per(0) and every landing), merged over the
+          built-in {mumps_pivot_order: 5}: METIS's ordering, 0.77x the CPU of AMF's (2) per landing
+          on 30 landings, with OP_per(0) at a 22 % lower J2 (bench/results/ipopt_levers.json)
         type: object
         default: {}
       ipopt_warm:
@@ -706,6 +709,19 @@ properties:
                     description: "minutes for building OP_per and writing the shard"}
           runtime_per_landing: {type: number, minimum: 0, default: 20,
                                 description: "minutes per landing, added to runtime (the paper: ~15 min per solve)"}
+      environment:
+        type: object
+        additionalProperties: {type: string}
+        x-expected: "a mapping of environment variable names to strings"
+        default:
+          GLIBC_TUNABLES: "glibc.malloc.hugetlb=1:glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=1073741824:glibc.malloc.top_pad=67108864"
+        description: >-
+          environment variables every job starts with (set by the Snakefile unless the shell that
+          runs snakemake already sets them; {} = none). The default keeps MUMPS's workspace in the
+          heap on transparent huge pages instead of fresh pages from the kernel at every
+          factorization (glibc >= 2.35 tunables; other C libraries ignore them): bitwise the same
+          solves, 16 % less CPU on two landings (system time 5x smaller; bench/ipopt_levers.py run
+          with and without it, docs/performance.md)
   sweep:
     description: >-
       Sensitivity variants: name -> overrides. Each variant is the base configuration deep-merged

@@ -27,6 +27,11 @@ check_study_values(config, "config", files=[f for f in workflow.configfiles if f
                    + _CLI_CONFIGFILES, schema=workflow.source_path(SCHEMA))
 validate(config, SCHEMA)
 
+# the environment every job starts with (resources.environment; C-library tunables must be set
+# before a process starts, so here and not in the jobs): the shell's own values win
+for _var, _value in config["resources"]["environment"].items():
+    os.environ.setdefault(_var, str(_value))
+
 # Study variants: "base" plus one per sweep entry (base deep-merged with its overrides). Each
 # merged config is validated as a whole, so a bad override fails here, before any solve.
 VARIANTS = variants.variant_configs(config)

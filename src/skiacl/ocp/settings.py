@@ -26,6 +26,13 @@ SCHEMA_DEFAULTS = section_defaults(STUDY_SCHEMA_FILE, "ocp")
 IPOPT_BASE = {"tol": 1e-6, "constr_viol_tol": 1e-6, "acceptable_tol": 1e-4, "max_iter": 3000, "mu_init": 1e-3,
               "linear_solver": "mumps", "mumps_permuting_scaling": 0, "mumps_pivot_order": 2, "print_level": 0}
 
+#: IPOPT options that ``ocp.ipopt_per`` is merged over (OP_per(0) and every OP_per solve): MUMPS
+#: with METIS's nested-dissection ordering (5) instead of AMF (2). On landings 0-29 of the default
+#: study, level 0 and refinement, in one run: 0.77x the CPU (90 against 108 ms per iteration,
+#: 7 % fewer iterations), and OP_per(0)'s optimum 22 % lower in J2, the landings' lower on 25 of
+#: 30 (bench/ipopt_levers.py, bench/results/ipopt_levers.json).
+IPOPT_PER_BASE = {"mumps_pivot_order": 5}
+
 #: IPOPT options that ``ocp.ipopt_warm`` is merged over, used when OP_per(eps) starts from the
 #: solved OP_per(0) with its multipliers: start on a small barrier and keep the warm start's
 #: primal and dual values where they are.
@@ -73,7 +80,7 @@ class OcpSettings:
     reference_initial_velocity: str = _schema("reference_initial_velocity")
     reference_muscle_steady_start: bool = _schema("reference_muscle_steady_start")
     ipopt: dict = _schema("ipopt", IPOPT_BASE)
-    ipopt_per: dict = _schema("ipopt_per")
+    ipopt_per: dict = _schema("ipopt_per", IPOPT_PER_BASE)
     ipopt_warm: dict = _schema("ipopt_warm", IPOPT_WARM_BASE)
     derivatives: str = _schema("derivatives")
     extra_starts: list = _schema("extra_starts")
@@ -91,7 +98,7 @@ class OcpSettings:
             raise ValueError(f"ocp: unknown setting(s) {sorted(unknown)}; expected some of {sorted(known)}")
         s = cls()
         for k, v in d.items():
-            if k in ("sigma", "ipopt", "ipopt_warm", "codegen", "continuation", "refinement"):
+            if k in ("sigma", "ipopt", "ipopt_per", "ipopt_warm", "codegen", "continuation", "refinement"):
                 merged = dict(getattr(s, k))
                 if k == "continuation" and "ipopt" in (v or {}):
                     v = dict(v, ipopt={**merged["ipopt"], **(v["ipopt"] or {})})
