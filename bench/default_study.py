@@ -109,7 +109,7 @@ def main() -> dict:
     jobs = job_benchmarks(res)
     run = {"benchmark": "default_study", "what": "README's first command from a fresh clone", "command": command,
            "parts": timings, "install_s": install, "snakemake_s": snake, "total_s": total, "total_min": total / 60.0,
-           "commit": commit, "skiacl_version": version, "cores": os.cpu_count(), "load_before": load_before,
+           "git_commit": commit, "skiacl_version": version, "cores": os.cpu_count(), "load_before": load_before,
            "conditions": a.conditions or "not stated", "jobs": jobs,
            "jobs_cpu_s": sum(j["cpu_s"] for j in jobs.values()),
            "shard_cpu_s": sum(j["cpu_s"] for k, j in jobs.items() if k.startswith(("shard", "certify"))),

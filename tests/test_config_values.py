@@ -160,3 +160,16 @@ def test_snakemake_dry_run_refuses(tmp_path):
                  "sweep.cont.ocp.continuation.initial_step = 0.5"):
         assert line in out, out[-3000:]
     assert "Building DAG of jobs" not in out
+
+
+def test_job_environment_values_must_be_strings(tmp_path):
+    """``resources.environment`` holds environment variables for the jobs: a value that is not a
+    string is refused when the config is read, naming the file, the key and what was expected."""
+    bad = tmp_path / "bad_env.yaml"
+    bad.write_text("resources: {environment: {GLIBC_TUNABLES: 3}}\n")
+    with pytest.raises(ConfigError) as info:
+        load_workflow_config([REPO_ROOT / "config" / "config.yaml", bad])
+    msg = str(info.value)
+    assert "bad_env.yaml" in msg and "resources.environment.GLIBC_TUNABLES = 3" in msg, msg
+    good = load_workflow_config([REPO_ROOT / "config" / "config.yaml"])
+    assert good["resources"]["environment"]["GLIBC_TUNABLES"].startswith("glibc.malloc.")

@@ -11,6 +11,7 @@ independent recomputation.
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -140,6 +141,12 @@ def test_shard_logs_name_each_landing(study):
     log0 = (study / "results/base/logs/shard_0.log").read_text()
     assert "landing 2 of 2 (global index 1):" in log0
     assert "OMP_NUM_THREADS=1" in log0
+    # the Snakefile starts every job with resources.environment (the schema's default malloc
+    # tunables; the shell's own value would win, and the tests' shell sets none)
+    if "GLIBC_TUNABLES" not in os.environ:
+        from skiacl.config import STUDY_SCHEMA_FILE, section_defaults
+        want = section_defaults(STUDY_SCHEMA_FILE, "resources")["environment"]["GLIBC_TUNABLES"]
+        assert f"GLIBC_TUNABLES={want}" in log0
 
 
 def test_merged_file_and_provenance(study):

@@ -60,7 +60,8 @@ def job_environment(log_path: str | os.PathLike | None, threads: int = 1) -> Ite
         sys.stdout = sys.stderr = fh
         try:
             stamp(f"job started, pid {os.getpid()}, {threads} thread(s) "
-                  f"({', '.join(f'{v}={os.environ[v]}' for v in THREAD_VARIABLES[:2])})")
+                  f"({', '.join(f'{v}={os.environ[v]}' for v in THREAD_VARIABLES[:2])})"
+                  + (f"; GLIBC_TUNABLES={os.environ['GLIBC_TUNABLES']}" if os.environ.get("GLIBC_TUNABLES") else ""))
             if preloaded:
                 stamp(f"warning: {preloaded} were imported before the thread limits were set")
             t0 = time.perf_counter()
