@@ -78,3 +78,30 @@ def test_atomic_path_success_renames_error_leaves_nothing_and_umask_applies(tmp_
     assert target.read_bytes() == b"complete" and not tmp_name.exists()
     assert target.stat().st_mode & 0o777 == 0o640
     assert _leftovers(target.parent) == []
+
+
+def test_a_killed_writers_temporary_is_removed_by_the_next_write(tmp_path):
+    """A writer killed between creating its temporary file and the rename (SIGKILL) leaves
+    ``.<stem>.<pid>.<random>.tmp<suffix>``; the next atomic write of the same target removes it
+    once that pid is gone, keeps a live writer's and other targets' temporaries, and leaves
+    only the complete file."""
+    import subprocess
+    import sys
+    from skiacl.fileio import stale_temporaries
+    code = ("import os, signal, sys\nfrom skiacl.fileio import atomic_path\n"
+            "with atomic_path(sys.argv[1]) as tmp:\n    tmp.write_bytes(b'partial')\n"
+            "    os.kill(os.getpid(), signal.SIGKILL)\n")
+    target = tmp_path / "shard_2.h5"
+    r = subprocess.run([sys.executable, "-c", code, str(target)])
+    assert r.returncode == -9
+    left = _leftovers(tmp_path)
+    assert len(left) == 1 and left[0].startswith(".shard_2.") and left[0].endswith(".tmp.h5")
+    assert not target.exists()
+    assert [p.name for p in stale_temporaries(target)] == left
+    live = tmp_path / f".shard_2.{os.getpid()}.abc.tmp.h5"  # this process: alive
+    live.write_bytes(b"mine")
+    other = tmp_path / ".shard_20.999999999.abc.tmp.h5"  # another target's (and no such pid)
+    other.write_bytes(b"x")
+    write_text_atomic(target, "complete\n")
+    assert target.read_text() == "complete\n"
+    assert _leftovers(tmp_path) == sorted([live.name, other.name])

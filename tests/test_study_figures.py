@@ -289,3 +289,14 @@ def test_fig2_counts_above_the_threshold_with_their_range_within_the_mesh_error(
     lo, hi = knee_count_bounds(inc, "r", 2000.0)
     assert lo < hi and f"({lo}-{hi} within" in right
     assert "within" not in " ".join(t.get_text() for t in fig.axes[1].texts)  # zero error: no range
+
+
+def test_figure_2_caption_names_the_failed_landings_in_the_bounds():
+    """Issue 34, item 8: the landings that fail even from the certification's starts are counted
+    in the numerical bounds both ways, and Figure 2's caption says so, with their causes."""
+    text = caption("peak_histograms", False, n_included=22, n_total=24, n_failed=2, threshold=2000.0,
+                   n_failed_in_bounds=2, failed_causes="landing 8: solver, landing 17: solver")
+    assert "2 failed solves are excluded" in text
+    assert ("The 2 landings that failed even from the certification's starts (landing 8: solver, landing 17: "
+            "solver) count in these bounds too, once as not injury prone and once as injury prone.") in text
+    assert "failed even from" not in caption("peak_histograms", False, n_included=24, n_total=24, n_failed=0)

@@ -10,6 +10,7 @@ matplotlib's animation writers) write into :func:`atomic_path`'s temporary path.
 from __future__ import annotations
 
 import contextlib
+import glob
 import hashlib
 import json
 import os
@@ -17,7 +18,7 @@ import tempfile
 from pathlib import Path
 from typing import Any, Iterator
 
-__all__ = ["sha256_file", "atomic_path", "write_text_atomic", "write_json_atomic", "json_clean"]
+__all__ = ["sha256_file", "atomic_path", "stale_temporaries", "write_text_atomic", "write_json_atomic", "json_clean"]
 
 
 def sha256_file(path: str | os.PathLike) -> str:
@@ -43,15 +44,45 @@ def _fsync_dir(directory: Path) -> None:
         os.close(fd)
 
 
+def _alive(pid: int) -> bool:
+    """Whether a process ``pid`` exists on this machine (one of another user counts as alive)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def stale_temporaries(path: str | os.PathLike) -> list[Path]:
+    """Temporary files that earlier writers of ``path`` left beside it when they were killed
+    mid-write (SIGKILL, power loss): named ``.<stem>.<pid>.<random>.tmp<suffix>`` by
+    :func:`atomic_path`, with a ``pid`` that is no longer running. A live writer's file is never
+    listed."""
+    path = Path(path)
+    head = f".{path.stem}."
+    out = []
+    for p in path.parent.glob(glob.escape(head) + "*.tmp*"):
+        pid = p.name[len(head):].split(".", 1)[0]
+        if pid.isdigit() and int(pid) != os.getpid() and not _alive(int(pid)):
+            out.append(p)
+    return sorted(out)
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[Path]:
     """Yield a temporary path beside ``path`` to write; on leaving the block without an error it is
     fsynced, given umask permissions and renamed to ``path``; on an error it is deleted. ``suffix``
     (default the target's) lets writers that choose a format by the file name (e.g. matplotlib's
-    animation writers) see the right one."""
+    animation writers) see the right one. The temporary file's name carries the writer's pid, and
+    the temporaries that killed writers of the same target left behind are removed first
+    (:func:`stale_temporaries`), so a rerun after a crash leaves no partial file."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.",
+    for stale in stale_temporaries(path):
+        stale.unlink(missing_ok=True)
+    fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.{os.getpid()}.",
                                     suffix=f".tmp{path.suffix if suffix is None else suffix}")
     os.close(fd)
     tmp = Path(tmp_name)

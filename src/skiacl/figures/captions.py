@@ -49,6 +49,9 @@ _CAPTIONS: dict = {
          "({n_uncertain_total} landings whose class could flip within their numerical error, counted first as not "
          "injury prone, then as injury prone).", ("fraction_numerical_low", "fraction_numerical_high",
                                                   "n_uncertain_total")),
+        ("The {n_failed_in_bounds} landings that failed even from the certification's starts ({failed_causes}) "
+         "count in these bounds too, once as not injury prone and once as injury prone.",
+         ("n_failed_in_bounds", "failed_causes")),
         ("Numerical error of each peak: its last change between impact-refined meshes (ocp.refinement); "
          "{n_numerically_uncertain} landings lie within it of the threshold, {n_uncertain_from_audit} more differ "
          "in class between solver starts (the audit).", ("n_numerically_uncertain", "n_uncertain_from_audit")),

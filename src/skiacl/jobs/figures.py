@@ -99,6 +99,10 @@ def run_fig_peak_histograms(classification_csv, summary_json, recording_json, ou
                        fraction_numerical_high=float(s["fraction_numerical_high"]),
                        n_uncertain_total=int(s["n_numerically_uncertain"]) + int(s["n_uncertain_from_audit"]),
                        n_uncertain_from_audit=int(s["n_uncertain_from_audit"]))
+        if s.get("n_failed_in_bounds"):  # failed landings counted both ways (study.certify.failed)
+            causes = s.get("failed_causes") or []
+            numbers.update(n_failed_in_bounds=int(s["n_failed_in_bounds"]),
+                           failed_causes=", ".join(f"landing {c['index']}: {c['cause']}" for c in causes) or "causes not given")
         if s.get("numerical_error_estimated"):
             numbers["n_numerically_uncertain"] = int(s["n_numerically_uncertain"])
         else:
