@@ -16,7 +16,7 @@ from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
 
-__all__ = ["portable_path", "scrub_paths", "save_json", "append_jsonl", "read_jsonl"]
+__all__ = ["portable_path", "scrub_paths", "save_json", "append_jsonl", "read_jsonl", "job_benchmarks"]
 
 
 def portable_path(text: str) -> str:
@@ -82,4 +82,15 @@ def read_jsonl(path: str | os.PathLike) -> list:
                 out.append(json.loads(line))
             except json.JSONDecodeError:
                 continue
+    return out
+
+
+def job_benchmarks(results: str | os.PathLike) -> dict:
+    """{job: {"cpu_s", "wall_s", "max_rss_mb"}} from a workflow results directory's Snakemake
+    ``benchmarks/*.tsv`` (the last row: the job's last run; CPU and wall in s, memory in MB)."""
+    out = {}
+    for p in sorted(Path(results).glob("benchmarks/*.tsv")):
+        rows = [r.split("\t") for r in p.read_text().strip().splitlines()]
+        d = dict(zip(rows[0], rows[-1]))
+        out[p.stem] = {"cpu_s": float(d["cpu_time"]), "wall_s": float(d["s"]), "max_rss_mb": float(d["max_rss"])}
     return out

@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from benchio import REPO, save_json  # noqa: E402
+from benchio import REPO, job_benchmarks, save_json  # noqa: E402
 
 COPY = ("summary.json", "classification.csv", "reference.json", "op_per_0.json", "risk.json", "medoids.json")
 
@@ -46,16 +46,6 @@ def readme_command(readme: Path) -> str:
         raise SystemExit(f"{readme}: no fenced command in 'The two commands'")
     lines = [ln for ln in m.group(1).splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     return lines[0].strip()
-
-
-def job_benchmarks(results: Path) -> dict:
-    """{job: {"cpu_s", "wall_s", "max_rss_mb"}} from Snakemake's benchmark TSVs (last row)."""
-    out = {}
-    for p in sorted(results.glob("benchmarks/*.tsv")):
-        rows = [r.split("\t") for r in p.read_text().strip().splitlines()]
-        d = dict(zip(rows[0], rows[-1]))
-        out[p.stem] = {"cpu_s": float(d["cpu_time"]), "wall_s": float(d["s"]), "max_rss_mb": float(d["max_rss"])}
-    return out
 
 
 def main() -> dict:

@@ -69,15 +69,23 @@ def captured_fd1(path: Path):
             os.close(saved)
 
 
-def _problem(config: str, results: str, options: dict, print_level: int):
+def study_config(config: str) -> tuple[dict, dict]:
+    """The config a shard job of the base variant of ``config`` solves with
+    (:func:`skiacl.variants.shard_config`), and the variant's whole validated config."""
     from skiacl import __version__
     from skiacl.config import load_workflow_config
-    from skiacl.jobs.montecarlo import perturbed_problem
     from skiacl.variants import shard_config, solve_sources, variant_configs
 
     variants = variant_configs(load_workflow_config([config]))
     src = solve_sources(variants, "base", version=__version__)
-    cfg = shard_config(variants["base"], src["model_hash"], __version__)
+    return shard_config(variants["base"], src["model_hash"], __version__), variants["base"]
+
+
+def _problem(config: str, results: str, options: dict, print_level: int):
+    from skiacl.jobs.montecarlo import perturbed_problem
+
+    cfg, full = study_config(config)
+    cfg["threshold_n"] = float(full["study"]["threshold"])  # the class threshold, N (not a solve input)
     extra = dict(options, print_level=int(print_level))
     if print_level >= 5:
         extra["print_timing_statistics"] = "yes"
@@ -111,7 +119,7 @@ def _worker(args) -> list[dict]:
             rf, fin = res.refinement, res.final
             row = {"variant": name, "index": i, "status": res.record.status, "cpu_s": cpu, "user_s": user, "sys_s": system, "wall_s": wall,
                    "iterations": int(res.iterations), "peak_acl": [float(v) for v in fin.analysis.peak_acl],
-                   "j2": float(fin.objective),
+                   "j2": float(fin.objective), "threshold_n": cfg["threshold_n"],
                    "final_level": int(rf.final_level) if rf is not None else 0,
                    "envelope_level": int(rf.envelope_level) if rf is not None else -1}
             if print_level >= 6:
@@ -151,8 +159,8 @@ def summarise(rows: list[dict], names: list[str]) -> dict:
     for n in names[1:]:
         out[n]["cpu_ratio_to_" + names[0]] = out[n]["cpu_s"] / max(first["cpu_s"], 1e-9)
         a, b = by[names[0]], by[n]
-        out[n]["same_class"] = sum((max(a[i]["peak_acl"]) > 2000.0) == (max(b[i]["peak_acl"]) > 2000.0)
-                                   for i in common)
+        out[n]["same_class"] = sum((max(a[i]["peak_acl"]) > a[i]["threshold_n"]) ==
+                                   (max(b[i]["peak_acl"]) > b[i]["threshold_n"]) for i in common)
     return {"landings": common, "variants": out}
 
 

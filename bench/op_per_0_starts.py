@@ -43,18 +43,14 @@ DEFAULT_VARIANTS = {
 
 def _solve(args) -> dict:
     config, results, name, opts = args
-    from skiacl import __version__
-    from skiacl.config import load_workflow_config
+    from ipopt_levers import study_config
     from skiacl.model import SkierModel
     from skiacl.ocp import OcpSettings
     from skiacl.ocp.analysis import analyse
     from skiacl.ocp.io import load_reference
     from skiacl.ocp.perturbed import solve_base
-    from skiacl.variants import shard_config, solve_sources, variant_configs
 
-    variants = variant_configs(load_workflow_config([config]))
-    src = solve_sources(variants, "base", version=__version__)
-    cfg = shard_config(variants["base"], src["model_hash"], __version__)
+    cfg, _ = study_config(config)
     cfg["ocp"]["ipopt_per"] = {**cfg["ocp"].get("ipopt_per", {}), **opts}
     s = OcpSettings.from_dict(cfg["ocp"])
     model = SkierModel.from_config(cfg["model_parameters"], cfg["model_overrides"])

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from benchio import REPO, save_json  # noqa: E402
+from benchio import REPO, job_benchmarks, save_json  # noqa: E402
 
 OK = ("converged", "acceptable")
 LEVEL = re.compile(r"^level(\d+):[^:]*:(\d+)iv:[a-z_]+:it=(-?\d+)")
@@ -46,17 +46,6 @@ AUDIT = re.compile(r"^audit_([a-z_]+):[^:]*:.*:it=(-?\d+)$")
 #: issue 21's demonstration, landings 0-39: 37 of the 38 paired landings kept their class;
 #: docs/results/sweep.md, "Interim, landings 0-39")
 NOISE_FLOOR = {"same_class": 37, "n_paired": 38, "source": "issue 21's demonstration, landings 0-39 (skiacl 0.8.0)"}
-
-
-def benchmarks(results: Path) -> dict:
-    """{job name: {"cpu_s", "wall_s"}} from ``benchmarks/*.tsv`` (last row: the last run)."""
-    out = {}
-    for p in sorted((results / "benchmarks").glob("*.tsv")):
-        rows = [r.split("\t") for r in p.read_text().strip().splitlines()]
-        head, last = rows[0], rows[-1]
-        d = dict(zip(head, last))
-        out[p.stem] = {"cpu_s": float(d["cpu_time"]), "wall_s": float(d["s"])}
-    return out
 
 
 def stage_iterations(attempts: str) -> dict:
@@ -123,7 +112,7 @@ def landing_table(results: Path, threshold: float, shards: list[int] | None = No
 def design(results: Path, threshold: float, shards: list[int] | None = None) -> tuple[dict, object]:
     """The cost side of one design: CPU per landing all in, by job kind, and per stage (over the
     certified shards ``shards``, or every shard)."""
-    bm = benchmarks(results)
+    bm = job_benchmarks(results)
     df = landing_table(results, threshold, shards)
     n = len(df)
     keep = (lambda k: int(k.split("_")[1]) in shards) if shards is not None else (lambda k: True)
