@@ -5,7 +5,8 @@ Every landing is solved by ``PerturbedProblem.solve`` exactly as a shard job sol
 each refinement level until it settles or converges; no certification), once per variant, the
 variants alternating landing by landing so that both see the same machine. A variant is a set
 of IPOPT options merged over OP_per's (``ocp.ipopt_per`` and ``ocp.ipopt_warm``: every solve of
-the landing uses them).
+the landing uses them); its key ``ocp``, if any, holds other ``ocp`` settings merged over the
+study's (for example ``{"ocp": {"refinement": {"warm_duals": false}}}``).
 
 What an iteration costs is mostly MUMPS's numerical factorization of the KKT matrix (docs: the
 performance page), and IPOPT factorizes it more than once in an iteration where the inertia is
@@ -81,11 +82,21 @@ def study_config(config: str) -> tuple[dict, dict]:
     return shard_config(variants["base"], src["model_hash"], __version__), variants["base"]
 
 
+def _merged(base: dict, over: dict) -> dict:
+    """``base`` with ``over`` merged in, mappings key by key."""
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merged(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
 def _problem(config: str, results: str, options: dict, print_level: int):
     from skiacl.jobs.montecarlo import perturbed_problem
 
     cfg, full = study_config(config)
     cfg["threshold_n"] = float(full["study"]["threshold"])  # the class threshold, N (not a solve input)
+    options = dict(options)
+    cfg["ocp"] = _merged(cfg["ocp"], options.pop("ocp", {}))  # a variant's other ocp settings
     extra = dict(options, print_level=int(print_level))
     if print_level >= 5:
         extra["print_timing_statistics"] = "yes"

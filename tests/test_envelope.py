@@ -236,7 +236,7 @@ def test_reference_places_t1_from_the_first_level(monkeypatch):
 
     monkeypatch.setattr(sr, "solve_reference", lambda *a, **k: fake_ref("first"))
     monkeypatch.setattr(sr, "refine_reference",
-                        lambda model, data, ref, r, log=None: calls.append(("refine", ref.tag, tuple(r.fine_steps))))
+                        lambda model, data, ref, r, log=None, starts=None: calls.append(("refine", ref.tag, tuple(r.fine_steps))))
     for moved in (True, False):
         calls.clear()
 

@@ -252,6 +252,25 @@ properties:
           each, and the successful solve with the lowest J2 is kept (OP_per has several local
           optima). [] = one start. Each entry costs one more solve: measured on the paper config
           (bench/results/audit.json) [reference, adaptive] costs 3.7x the CPU of one start
+      base_starts:
+        type: array
+        default:
+          - {mumps_pivot_order: 2}
+          - {mumps_pivot_order: 0}
+          - {mu_strategy: adaptive}
+          - {mu_init: 0.01}
+        items: {type: object}
+        x-expected: "a list of mappings of IPOPT options"
+        description: >-
+          more starts of OP_per(0), the unperturbed landing every landing is warm-started from:
+          each entry is a set of IPOPT options merged over OP_per's, solved from the same cold
+          start (OP_ref's trajectory); the converged solve with the lowest J2 is kept, and
+          reference.json lists them all. OP_per(0) has several local optima, and which start
+          finds the lowest depends on the reference: on three references of the same recording
+          OP_per's own options were lowest on two, mu_init 1e-2 on the third, 18 % below them
+          (bench/results/op_per_0_starts*.json). The default: AMF's and AMD's orderings, the
+          adaptive barrier and a larger initial barrier, about 15 s each. [] = one solve with
+          OP_per's options
       continuation:
         description: >-
           predictor-corrector continuation of OP_per(eps) from OP_per(0) along s*eps, s: 0 -> 1
@@ -335,17 +354,30 @@ properties:
             default: 100.0
           warm_duals: {type: boolean, default: true,
                        description: "warm-start each level with the level before's multipliers (else primal only)"}
+          level_ipopt: {type: object, default: {},
+                        description: "IPOPT options of OP_per's refined levels, merged over OP_per's (and ipopt_warm's with warm_duals)"}
           cache_size: {type: integer, minimum: 1, default: 8,
                        description: "refined transcriptions kept built per process (one per distinct window)"}
           reference_t1_from_first_level:
             type: boolean
-            default: false
+            default: true
             description: >-
               place OP_ref's t1 node from its first refined level's touchdown instead of the last
-              level's (one solve on the finest mesh fewer: the reference job's CPU 495 s instead of
-              837 s in bench/results/study_cost.json). Off: the node moved t1 by 0.29 ms (within
-              t1_alignment_tolerance), which gives every landing another OP_per and its results
-              cannot then be compared landing by landing with a reference placed the other way
+              level's: one solve on the finest mesh fewer. t1 is checked again on the finished
+              reference and moved if it is further than t1_alignment_tolerance from its
+              definition. With reference_warm_start the reference job took 285 s instead of 456 s
+              (bench/results/reference_levers.json); false: the first pass is refined to the last level
+          reference_warm_start:
+            type: boolean
+            default: true
+            description: >-
+              start each of OP_ref's refined levels from the previous level's primal-dual
+              solution with ocp.ipopt_warm's options (as OP_per's levels start), and the levels
+              of its second pass (after t1's node is inserted) from the first pass's same
+              levels; false: from the previous level's primal solution with OP_ref's cold
+              options. Measured in one run: the reference job 456 s instead of 794 s, OP_ref's
+              objective within 1.1e-4 of the cold path's and its peaks within their error bars
+              (bench/results/reference_levers.json)
           reference_window:
             enum: [horizon, impact]
             default: horizon

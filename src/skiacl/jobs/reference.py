@@ -89,7 +89,8 @@ def unperturbed_figures(model, ref, log: Log = stamp, refine: bool = False) -> d
                        "igc_posture_deg": {k: float(v) for k, v in an.igc_posture.items()},
                        "peak_acl_n": {"r": float(an.peak_acl[0]), "l": float(an.peak_acl[1])},
                        "peak_time_after_igc_s": {"r": float(an.peak_time_after_igc[0]),
-                                                 "l": float(an.peak_time_after_igc[1])}}
+                                                 "l": float(an.peak_time_after_igc[1])},
+                       "starts": list(ref.base.starts)}
     if refine and RefinementSettings.from_dict(ref.settings.refinement).enabled:
         res = PerturbedProblem(model, ref, ref.settings, log=log).solve(np.zeros(7), index=-1, settle=False)
         if res.refinement is not None:

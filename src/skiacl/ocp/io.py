@@ -87,6 +87,7 @@ def save_reference(path: str | Path, ref: ReferenceSolution, provenance: dict | 
                     b.create_dataset(k, data=getattr(ref.base, k))
                 for k in ("status", "return_status", "iterations", "objective", "wall_seconds"):
                     b.attrs[k] = getattr(ref.base, k)
+                b.attrs["starts"] = json.dumps(ref.base.starts)
                 sens = ref.base.sensitivity
                 if sens is not None:  # dz*/deps (skiacl.ocp.continuation), per rad, POSTURE columns
                     g = b.create_group("sensitivity")
@@ -161,7 +162,8 @@ def load_reference(path: str | Path) -> ReferenceSolution:
             b = f["op_per_0"]
             base = BaseSolution(b["X"][()], b["U"][()], b["lam_x"][()], b["lam_g"][()], str(b.attrs["status"]),
                                 str(b.attrs["return_status"]), int(b.attrs["iterations"]),
-                                float(b.attrs["objective"]), float(b.attrs["wall_seconds"]))
+                                float(b.attrs["objective"]), float(b.attrs["wall_seconds"]),
+                                starts=json.loads(b.attrs.get("starts", "[]")))
             if "sensitivity" in b:
                 g = b["sensitivity"]
                 base.sensitivity = Sensitivity(g["dz"][()], g["dlam_x"][()], g["dlam_g"][()],

@@ -40,28 +40,52 @@ def fade(t: np.ndarray, t_a: float, t_b: float) -> tuple[np.ndarray, np.ndarray]
 
 def solve_base(model: SkierModel, ref: ReferenceSolution, s: OcpSettings | None = None,
                log: Log = print) -> BaseSolution:
-    """Solve OP_per(0) from the reference (cold start, OP_per's IPOPT options). Raises if it does
-    not converge: without it the study has no consistent warm start."""
+    """Solve OP_per(0) from the reference (cold start, OP_per's IPOPT options), and once more with
+    each entry of ``ocp.base_starts`` (IPOPT options merged over OP_per's); the converged solve
+    with the lowest J2 is the base (OP_per(0) has several local optima, and every landing's warm
+    start is this one). Its ``starts`` lists every solve (options, status, J2, iterations,
+    seconds). Raises if none converges: without it the study has no consistent warm start."""
     s = s or ref.settings
     cold = PerturbedProblem(model, ref, replace_settings(s, warm_start_from="reference",
                                                          continuation=dict(s.continuation, enabled=False)),
                             log=log)
     X0, U0 = cold.guess(np.zeros(len(POSTURE)))
-    t0 = time.perf_counter()
     xl, xh = cold.state_bounds(np.zeros(len(POSTURE)))
     lbx, ubx = cold.tr.bounds(xl, xh)
-    sol = cold.tr.solve(np.clip(cold.tr.pack(X0, U0), lbx, ubx), lbx, ubx)
-    rec = make_record(cold.tr, sol, lbx, ubx, cold.s.touchdown_threshold, [sol["stats"].get("return_status")])
-    wall = time.perf_counter() - t0
-    log(f"OP_per(0): {rec.status} ({rec.return_status}) in {rec.iterations} iterations, {wall:.1f} s, "
-        f"objective {rec.objective:.4g}")
-    if not rec.ok:
-        raise RuntimeError(f"OP_per(0) (the unperturbed landing with OP_per's objective) did not converge: "
-                           f"{rec.return_status}; use ocp.warm_start_from: reference")
+    z0 = np.clip(cold.tr.pack(X0, U0), lbx, ubx)
+    best, tried = None, []
+    for j, over in enumerate([{}] + [dict(o) for o in (s.base_starts or [])]):
+        tr = cold.tr if not over else _with_options(cold, {**s.ipopt_options(True), **over})
+        t0 = time.perf_counter()
+        sol = tr.solve(z0, lbx, ubx)
+        rec = make_record(tr, sol, lbx, ubx, cold.s.touchdown_threshold, [sol["stats"].get("return_status")])
+        wall = time.perf_counter() - t0
+        what = "OP_per's options" if not over else f"options {over}"
+        log(f"OP_per(0) start {j} ({what}): {rec.status} ({rec.return_status}) in {rec.iterations} iterations, "
+            f"{wall:.1f} s, objective {rec.objective:.6g}")
+        tried.append({"options": over, "status": rec.status, "j2": float(rec.objective),
+                      "iterations": int(rec.iterations), "wall_seconds": wall})
+        if rec.ok and (best is None or rec.objective < best[1].objective):
+            best = (j, rec, sol, wall, tr)
+    if best is None:
+        raise RuntimeError(f"OP_per(0) (the unperturbed landing with OP_per's objective) did not converge from "
+                           f"any of its {len(tried)} start(s): {[t['status'] for t in tried]}; "
+                           f"use ocp.warm_start_from: reference")
+    j, rec, sol, wall, tr = best
+    if len(tried) > 1:
+        log(f"OP_per(0): start {j} has the lowest J2 ({rec.objective:.6g}) of {len(tried)}")
     base = BaseSolution(rec.X, rec.U, sol["lam_x"], sol["lam_g"], rec.status, rec.return_status,
                         rec.iterations, rec.objective, wall)
+    base.starts = tried
     base.sensitivity = sensitivity_or_none(cold, base, log)
     return base
+
+
+def _with_options(problem: "PerturbedProblem", options: dict):
+    """OP_per's transcription of ``problem`` on its mesh with other IPOPT ``options``."""
+    p = problem
+    return build_transcription(p.model, p.mesh, per_objective(p.model, p.s), ipopt_options=options,
+                               derivatives=p.s.derivatives, codegen=p.s.codegen, log=lambda _m: None)
 
 
 #: Named entries of ``ocp.extra_starts`` (the audit's independent starts, :mod:`skiacl.ocp.multistart`).

@@ -91,6 +91,7 @@ class BaseSolution:
     objective: float
     wall_seconds: float
     sensitivity: object = None  # skiacl.ocp.continuation.Sensitivity: dz*/deps at this solution (or None)
+    starts: list = field(default_factory=list)  # every start solved (solve_base): options, status, J2, iterations
 
 
 @dataclass

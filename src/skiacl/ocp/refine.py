@@ -52,9 +52,11 @@ class RefinementSettings:
     tolerance: float = 0.05
     peak_floor: float = 100.0
     warm_duals: bool = True
+    level_ipopt: dict = field(default_factory=dict)  # IPOPT options of the refined levels, over OP_per's
     cache_size: int = 8
     reference_window: str = "horizon"
     reference_t1_from_first_level: bool = False
+    reference_warm_start: bool = False
     # mesh-error envelopes per level (skiacl.ocp.envelope): {"enabled", "levels": [{"up", "down", "j2_ratio"}]}
     envelope: dict | None = None
     # the class decision the envelopes settle against, set by the study (skiacl.variants.shard_config):
@@ -295,6 +297,9 @@ class Refinement:
     # level's envelope (peak_error and j2_error are then the envelope's); -1: refined to the end
     envelope_level: int = -1
     settle_reason: str = ""
+    # OP_ref only (refine_reference): each solved level's (mesh, SolveRecord, duals), level 0 first,
+    # the warm starts of a later pass over the same levels (not stored)
+    solutions: list = field(default_factory=list)
 
 
 class Refiner:
@@ -316,7 +321,8 @@ class Refiner:
             return self._cache[key], 0.0
         p = self.p
         tr = build_transcription(p.model, mesh, per_objective(p.model, p.s),
-                                 ipopt_options=p.s.ipopt_options(True, warm=self.r.warm_duals),
+                                 ipopt_options={**p.s.ipopt_options(True, warm=self.r.warm_duals),
+                                                **dict(self.r.level_ipopt or {})},
                                  derivatives=p.s.derivatives, codegen=p.s.codegen, log=self.log)
         self._cache[key] = tr
         while len(self._cache) > max(1, int(self.r.cache_size)):
@@ -434,31 +440,48 @@ def _run_levels(out: Refinement, coarse: Mesh, window: tuple, r: RefinementSetti
     return out
 
 
-def refine_reference(model, data, ref, r: RefinementSettings, log: Log = print) -> Refinement:
+def refine_reference(model, data, ref, r: RefinementSettings, log: Log = print,
+                     starts: list | None = None) -> Refinement:
     """OP_ref through the same levels and stop rule as an OP_per landing: each level refines the
-    study mesh and re-solves the tracking problem from the previous level's solution (primal
-    only: OP_ref's cold IPOPT options; one solve per study). With ``reference_window: horizon``
-    (default) every interval is refined: OP_per takes its boundary conditions from OP_ref at t1
-    (in the air) and T (after the landing), outside any impact window, so the whole reference
-    must converge; with ``impact`` only the window around the level-0 touchdown, as for OP_per.
-    The compared cost is OP_ref's whole objective (J1 + J2). ``ref`` is the solved
-    :class:`~skiacl.ocp.tracking.ReferenceSolution` on the study mesh (level 0). Never raises: a
-    failed level ends the refinement and is recorded."""
+    study mesh and re-solves the tracking problem from the previous level's solution (one solve
+    per study). With ``reference_window: horizon`` (default) every interval is refined: OP_per
+    takes its boundary conditions from OP_ref at t1 (in the air) and T (after the landing),
+    outside any impact window, so the whole reference must converge; with ``impact`` only the
+    window around the level-0 touchdown, as for OP_per. The compared cost is OP_ref's whole
+    objective (J1 + J2). ``ref`` is the solved :class:`~skiacl.ocp.tracking.ReferenceSolution` on
+    the study mesh (level 0).
+
+    Without ``reference_warm_start`` a level starts from the previous level's primal solution
+    with OP_ref's cold IPOPT options. With it, from its primal-dual solution (:func:`transfer`)
+    with the warm-start options, and, given ``starts`` (an earlier pass's
+    :attr:`Refinement.solutions` over a mesh differing by t1's node), level j from that pass's
+    level j, which solved the same level of a nearly the same mesh. Never raises: a failed level
+    ends the refinement and is recorded."""
     rec0 = ref.record
     out = Refinement(record=rec0, mesh=ref.mesh)
     out.levels.append(_level(0, float(np.max(ref.mesh.steps)), ref.mesh.n, rec0, math.nan,
                              float(rec0.wall_seconds), float(ref.build_seconds)))
+    out.solutions.append((ref.mesh, rec0, ref.duals))
     if not rec0.ok or not np.isfinite(ref.touchdown):
         return out
     window = (0, ref.mesh.n) if r.reference_window == "horizon" else level_window(ref.mesh, float(ref.touchdown), r)
+    warm = bool(r.reference_warm_start)
+    lam = [ref.duals]
 
     def solve(j: int, mesh: Mesh, prev, prev_mesh: Mesh):
-        X0, U0, _, _ = transfer(prev_mesh, mesh, prev.X, prev.U)
+        src_mesh, src, duals = prev_mesh, prev, lam[0]
+        if warm and starts and j < len(starts) and starts[j][2] is not None:
+            src_mesh, src, duals = starts[j]
+        duals = duals if (warm and duals is not None) else (None, None)
+        X0, U0, lx, lg = transfer(src_mesh, mesh, src.X, src.U, *duals, nx=model.nx, nu=model.nu)
         try:
-            sol = solve_reference(model, data, ref.settings, log=log, mesh=mesh, start=(X0, U0))
+            sol = solve_reference(model, data, ref.settings, log=log, mesh=mesh, start=(X0, U0),
+                                  duals=None if lx is None else (lx, lg))
         except Exception as exc:  # no touchdown, a build failure: a failed level, never raised
             log(f"OP_ref level {j}: {type(exc).__name__}: {exc}")
             return None, 0.0
+        lam[0] = sol.duals
+        out.solutions.append((mesh, sol.record, sol.duals))
         return sol.record, sol.build_seconds
 
     return _run_levels(out, ref.mesh, window, r, solve, lambda lev: log(f"OP_ref {lev.describe()}"))

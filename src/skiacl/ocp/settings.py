@@ -84,6 +84,7 @@ class OcpSettings:
     ipopt_warm: dict = _schema("ipopt_warm", IPOPT_WARM_BASE)
     derivatives: str = _schema("derivatives")
     extra_starts: list = _schema("extra_starts")
+    base_starts: list = _schema("base_starts")
     continuation: dict = _schema("continuation")
     codegen: dict = _schema("codegen")
     refinement: dict = _schema("refinement")  # skiacl.ocp.refine.RefinementSettings

@@ -21,11 +21,13 @@ def _place_t1(ref: ReferenceSolution, touchdown: float) -> tuple[int, float]:
     return t1_node(ref.mesh, touchdown, ref.settings.t1_before_touchdown)
 
 
-def _refined(model: SkierModel, data: TrackingData, ref: ReferenceSolution, log: Log) -> ReferenceSolution:
-    """``ref`` with its refinement (``ocp.refinement`` enabled and OP_ref converged)."""
+def _refined(model: SkierModel, data: TrackingData, ref: ReferenceSolution, log: Log,
+             starts: list | None = None) -> ReferenceSolution:
+    """``ref`` with its refinement (``ocp.refinement`` enabled and OP_ref converged); ``starts``:
+    an earlier pass's level solutions (:func:`refine_reference`)."""
     r = RefinementSettings.from_dict(ref.settings.refinement)
     if r.enabled and ref.record.ok:
-        ref.refinement = refine_reference(model, data, ref, r, log=log)
+        ref.refinement = refine_reference(model, data, ref, r, log=log, starts=starts)
     return ref
 
 
@@ -54,13 +56,17 @@ def align_t1(model: SkierModel, data: TrackingData, ref: ReferenceSolution, log:
         mesh = with_node(base_mesh, target)
         log(f"OP_ref: t1 would be {(float(ref.mesh.nodes[k1]) - target) * 1e3:+.2f} ms from touchdown {td:.4f} s - "
             f"{s.t1_before_touchdown} s; solving again with a node at {target:.4f} s")
-        X0, U0, _, _ = transfer(ref.mesh, mesh, ref.record.X, ref.record.U)
-        new = solve_reference(model, data, s, log=log, mesh=mesh, start=(X0, U0))
+        warm = RefinementSettings.from_dict(s.refinement).reference_warm_start and ref.duals is not None
+        X0, U0, lx, lg = transfer(ref.mesh, mesh, ref.record.X, ref.record.U,
+                                  *(ref.duals if warm else (None, None)), nx=model.nx, nu=model.nu)
+        new = solve_reference(model, data, s, log=log, mesh=mesh, start=(X0, U0),
+                              duals=(lx, lg) if warm else None)
         info["solves"] += 1
         if not new.record.ok:
             log(f"warning: OP_ref with the node at t1: {new.record.status}; t1 stays the nearest node")
             break
-        ref = _refined(model, data, new, log)
+        prev = ref.refinement.solutions if (warm and ref.refinement is not None) else None
+        ref = _refined(model, data, new, log, starts=prev)
         td = float(ref.final.analysis.touchdown)
         k1, target = _place_t1(ref, td)
     ref.k1, ref.t1 = k1, float(ref.mesh.nodes[k1])

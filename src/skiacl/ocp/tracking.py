@@ -48,6 +48,7 @@ class ReferenceSolution:
     base_failure: str = ""  # why OP_per(0) could not be solved (then OP_per starts from the reference)
     refinement: object = None  # skiacl.ocp.refine.Refinement of OP_ref (ocp.refinement enabled), else None
     t1_alignment: dict = field(default_factory=dict)  # how t1 was placed (align_t1); {} when not aligned
+    duals: tuple | None = None  # IPOPT's (lam_x, lam_g) of ``record`` (a later solve's warm start; not stored)
 
     @property
     def final(self) -> SolveRecord:
@@ -128,11 +129,14 @@ def ballistic_hip_velocity(model: SkierModel, data: TrackingData, t0: float) -> 
 
 
 def solve_reference(model: SkierModel, data: TrackingData, s: OcpSettings, log: Log = print,
-                    mesh: Mesh | None = None, start: tuple | None = None) -> ReferenceSolution:
+                    mesh: Mesh | None = None, start: tuple | None = None,
+                    duals: tuple | None = None) -> ReferenceSolution:
     """Solve OP_ref by direct collocation and locate touchdown and t1 on the solution.
 
     ``mesh`` replaces :func:`reference_mesh` (a refinement level) and ``start`` = (X, U) the
-    guess from the recording (the previous level's solution on this mesh).
+    guess from the recording (the previous level's solution on this mesh). ``duals`` = (lam_x,
+    lam_g) on this mesh (a refinement level's, interpolated with ``start``) makes the solve a
+    primal-dual warm start with the ``ocp.ipopt_warm`` options over ``ocp.ipopt``.
 
     Boundary conditions at t0 (settings): the recorded hip position (the paper); with
     ``reference_initial_velocity: ballistic`` also the hip velocity of the recorded flight path
@@ -152,7 +156,7 @@ def solve_reference(model: SkierModel, data: TrackingData, s: OcpSettings, log: 
     if s.reference_muscle_steady_start:
         pairs = [((r, 0), (r, 1)) for r in range(2 * model.nq, model.nx)]
     log(f"OP_ref: building NLP, {mesh.describe()}")
-    tr = build_transcription(model, mesh, objective, ipopt_options=s.ipopt_options(),
+    tr = build_transcription(model, mesh, objective, ipopt_options=s.ipopt_options(warm=duals is not None),
                              derivatives=s.derivatives, codegen=s.codegen, log=log, equal_pairs=pairs)
     log(f"OP_ref: built in {tr.build_seconds:.1f} s ({tr.n_var} variables, {tr.n_con} constraints)")
     X0, U0 = guess_from_data(model, mesh, data, s.guess_cutoff_hz)
@@ -182,11 +186,15 @@ def solve_reference(model: SkierModel, data: TrackingData, s: OcpSettings, log: 
         ski = [i for i in range(9, model.nq)]
         xl[ski, 0] = xh[ski, 0] = 0.0
         xl[[model.nq + i for i in ski], 0] = xh[[model.nq + i for i in ski], 0] = 0.0
+    if start is not None and duals is not None:  # a warm start: t0's free values from the solution too
+        free = xl[:, 0] < xh[:, 0]
+        X0[free, 0] = np.array(start[0], float)[free, 0]
     X0[:, 0] = np.clip(X0[:, 0], xl[:, 0], xh[:, 0])
     lbx, ubx = tr.bounds(xl, xh)
     z0 = np.clip(tr.pack(X0, U0), lbx, ubx)
     log("OP_ref: solving")
-    sol = tr.solve(z0, lbx, ubx)
+    lam_x0, lam_g0 = (None, None) if duals is None else duals
+    sol = tr.solve(z0, lbx, ubx, lam_x0=lam_x0, lam_g0=lam_g0)
     rec = make_record(tr, sol, lbx, ubx, s.touchdown_threshold, [sol["stats"].get("return_status")])
     log(f"OP_ref: {rec.status} ({rec.return_status}) in {rec.iterations} iterations, {rec.wall_seconds:.1f} s, "
         f"objective {rec.objective:.4g}, max residual {rec.max_violation:.2e}")
@@ -199,7 +207,8 @@ def solve_reference(model: SkierModel, data: TrackingData, s: OcpSettings, log: 
         e = rec.X[i] - data.at(n, mesh.nodes)
         scale = 1.0 if n in ("hip_x", "hip_y") else 180.0 / np.pi
         rms[n] = float(np.sqrt(np.mean(e ** 2)) * scale)
-    return ReferenceSolution(rec, mesh, td, float(mesh.nodes[k1]), k1, rms, data, s, tr.build_seconds)
+    return ReferenceSolution(rec, mesh, td, float(mesh.nodes[k1]), k1, rms, data, s, tr.build_seconds,
+                             duals=(sol["lam_x"], sol["lam_g"]))
 
 
 def t1_node(mesh: Mesh, touchdown: float, t1_before: float) -> tuple[int, float]:
