@@ -17,6 +17,9 @@ ocp:
   # (the mesh-error envelopes that settle landings early were measured for the default mesh's
   # levels, not this one: off; tests/test_envelope.py tests them)
   refinement: {enabled: true, fine_steps: [0.01], envelope: {enabled: false}}
+  # OP_per(0) from two starts instead of the default five: exercises the choice of the lowest J2
+  # (tests/test_reference_warm.py tests it on the default starts) at a second's cost per run
+  base_starts: [{mu_init: 0.01}]
 
 study:
   n: 3

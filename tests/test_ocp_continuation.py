@@ -211,6 +211,23 @@ def test_settings_that_define_the_same_base_problem(reference):
     assert same_base_problem(s, replace_settings(s, extra_starts=[{"mu_strategy": "adaptive"}]))
     assert not same_base_problem(s, replace_settings(s, ipopt_per={"mu_init": 1e-2}))
     assert not same_base_problem(s, replace_settings(s, fix_muscle_states_at_t1=True))
+    assert not same_base_problem(s, replace_settings(s, base_starts=[]))
+
+
+def test_the_shards_reuse_the_reference_s_op_per_0():
+    """The settings a shard job solves with (skiacl.variants.shard_config) and those the reference
+    job stored (reference_config) define the same OP_per(0), so no shard solves it again: up to
+    0.10.0 the shards' refinement carried the study's decision and every shard and certify job
+    re-solved OP_per(0) (the same solution, at a start's cost each)."""
+    from skiacl import __version__
+    from skiacl.config import REPO_ROOT, load_workflow_config
+    from skiacl.variants import reference_config, shard_config, solve_sources, variant_configs
+    for name in ("config.yaml", "test.yaml"):
+        v = variant_configs(load_workflow_config([REPO_ROOT / "config" / name]))
+        src = solve_sources(v, "base", version=__version__)
+        ref = OcpSettings.from_dict(reference_config(v["base"], src["model_hash"], __version__)["ocp"])
+        shard = OcpSettings.from_dict(shard_config(v["base"], src["model_hash"], __version__)["ocp"])
+        assert same_base_problem(ref, shard), name
 
 
 def test_op_per_only_keys_are_settings():

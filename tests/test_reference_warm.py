@@ -65,6 +65,9 @@ def test_op_per_0_keeps_the_lowest_j2_of_its_starts(coarse_reference):
     from skiacl.ocp.perturbed import solve_base
     from skiacl.ocp.records import replace_settings
     model, ref = coarse_reference
+    # the session's reference was solved with the default starts and read back from its file
+    assert [t["options"] for t in ref.base.starts] == [{}] + [dict(o) for o in ref.settings.base_starts]
+    assert ref.base.objective == min(t["j2"] for t in ref.base.starts if t["status"] in ("converged", "acceptable"))
     s = replace_settings(ref.settings, base_starts=[{"mumps_pivot_order": 2}, {"mu_init": 1e-2}])
     base = solve_base(model, ref, s, log=lambda _m: None)
     assert len(base.starts) == 3 and base.starts[0]["options"] == {}

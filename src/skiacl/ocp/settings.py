@@ -11,8 +11,11 @@ from typing import Any, Mapping
 
 from ..config import STUDY_SCHEMA_FILE, section_defaults
 
-# settings that change how OP_per(eps) is solved but not the problem OP_per(0) (nor its solution)
-SOLVE_PATH_ONLY = ("per_guess", "warm_start_from", "homotopy_steps", "ipopt_warm", "extra_starts", "continuation")
+# settings that change how OP_per(eps) is solved but not the problem OP_per(0) (nor its solution);
+# refinement: OP_per(0) is solved on the study mesh, the refined levels are OP_per(eps)'s (and the
+# shards' refinement carries the study's decision, which the reference's does not)
+SOLVE_PATH_ONLY = ("per_guess", "warm_start_from", "homotopy_steps", "ipopt_warm", "extra_starts", "continuation",
+                   "refinement")
 
 POSTURE = ("trunk", "hip_r", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l")
 TRACKED = ("hip_x", "hip_y") + POSTURE
