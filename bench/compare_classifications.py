@@ -21,6 +21,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from benchio import save_json  # noqa: E402
 
+RUN_KEYS = ("skiacl_version", "git_commit", "total_min", "install_s", "snakemake_s", "reference_wall_s",
+            "reference_cpu_s", "jobs_cpu_s", "shard_cpu_s", "cpu_per_landing_s", "conditions")
 COLUMNS = ("status", "peak_acl_max", "peak_acl_error", "injury_prone", "certified", "objective", "included",
            "numerically_uncertain", "error_bar")
 
@@ -74,6 +76,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--label-new", default="new")
     ap.add_argument("--same-problem", action="store_true",
                     help="both studies solved the same OP_per problems (the same reference): compare J2")
+    ap.add_argument("--old-run", default="", help="the old study's run.json (bench/default_study.py): its cost is copied")
+    ap.add_argument("--new-run", default="", help="the new study's run.json")
     ap.add_argument("--note", default="")
     ap.add_argument("--out", required=True)
     a = ap.parse_args(argv)
@@ -81,6 +85,11 @@ def main(argv=None) -> dict:
     new = pd.read_csv(a.new).set_index("index")
     out = {"benchmark": "compare_classifications", "old": a.label_old, "new": a.label_new, "note": a.note,
            **compare(old, new, same_problem=a.same_problem)}
+    import json
+    for side, path in (("old_cost", a.old_run), ("new_cost", a.new_run)):
+        if path:
+            run = json.loads(Path(path).read_text())
+            out[side] = {k: run.get(k) for k in RUN_KEYS}
     save_json(out, a.out)
     print(f"{out['n_same_class']} of {out['n_both_included']} landings keep their class; changed: "
           + ", ".join(f"{c['index']} ({c['old_peak_n']:.0f} -> {c['new_peak_n']:.0f} N)" for c in out["changed"]))

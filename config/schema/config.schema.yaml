@@ -365,7 +365,7 @@ properties:
               place OP_ref's t1 node from its first refined level's touchdown instead of the last
               level's: one solve on the finest mesh fewer. t1 is checked again on the finished
               reference and moved if it is further than t1_alignment_tolerance from its
-              definition. With reference_warm_start the reference job took 285 s instead of 456 s
+              definition. With reference_warm_start the reference (OP_ref and OP_per(0)) was solved in 285 s instead of 458 s
               (bench/results/reference_levers.json); false: the first pass is refined to the last level
           reference_warm_start:
             type: boolean
@@ -375,7 +375,7 @@ properties:
               solution with ocp.ipopt_warm's options (as OP_per's levels start), and the levels
               of its second pass (after t1's node is inserted) from the first pass's same
               levels; false: from the previous level's primal solution with OP_ref's cold
-              options. Measured in one run: the reference job 456 s instead of 794 s, OP_ref's
+              options. Measured in one run: the reference (OP_ref and OP_per(0)) solved in 458 s instead of 794 s, OP_ref's
               objective within 1.1e-4 of the cold path's and its peaks within their error bars
               (bench/results/reference_levers.json)
           reference_window:

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Callable, Mapping
 
 from . import __version__
-from .config import VARIANT_KEYS, canonical, canonical_json, config_hash, deep_merge, load_model_params
+from .config import STOP_RULE_KEYS, VARIANT_KEYS, canonical, canonical_json, config_hash, deep_merge, load_model_params
 from .data import RecordingError, load_recording
 
 __all__ = ["variant_configs", "noise_floor_variant", "shard_ranges", "final_shard_paths", "certified_shard_hash",
@@ -95,7 +95,7 @@ def reference_config(cfg: Mapping, model_hash: str, version: str) -> dict:
     ``ocp`` section without the OP_per-only settings (:data:`OP_PER_ONLY`)."""
     ocp = {k: v for k, v in cfg["ocp"].items() if k not in OP_PER_ONLY}
     if isinstance(ocp.get("refinement"), Mapping):  # the landings' stop rule is not OP_ref's
-        ocp["refinement"] = {k: v for k, v in ocp["refinement"].items() if k not in ("envelope", "decision")}
+        ocp["refinement"] = {k: v for k, v in ocp["refinement"].items() if k not in STOP_RULE_KEYS}
     return canonical({"model_parameters": cfg["model_parameters"], "model_overrides": cfg["model_overrides"],
                       "model_hash": model_hash, "skiacl_version": version, "recording": cfg["recording"],
                       "ocp": ocp})

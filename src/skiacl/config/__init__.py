@@ -16,7 +16,7 @@ from .parameters import load_model_params, load_raw_model_params
 from .paths import DEFAULT_MODEL_FILE, DEFAULT_STUDY_FILE, MODEL_SCHEMA_FILE, REPO_ROOT, STUDY_SCHEMA_FILE
 from .provenance import git_commit, package_versions, provenance, software_versions
 from .schema import fill_defaults, section_defaults, validate_against_schema
-from .study import (VARIANT_KEYS, check_study_values, cross_key_problems, load_study_config, load_workflow_config,
+from .study import (STOP_RULE_KEYS, VARIANT_KEYS, check_study_values, cross_key_problems, load_study_config, load_workflow_config,
                     study_value_problems, validate_config_files)
 from .yamlio import display_name, load_yaml
 
@@ -24,7 +24,7 @@ __all__ = [
     "REPO_ROOT", "DEFAULT_MODEL_FILE", "MODEL_SCHEMA_FILE", "DEFAULT_STUDY_FILE", "STUDY_SCHEMA_FILE",
     "ConfigError", "load_yaml", "display_name", "validate_against_schema", "fill_defaults", "section_defaults",
     "load_model_params", "load_raw_model_params", "canonical_json", "config_hash", "canonical", "deep_merge",
-    "VARIANT_KEYS", "study_value_problems", "cross_key_problems", "check_study_values", "load_study_config",
+    "VARIANT_KEYS", "STOP_RULE_KEYS", "study_value_problems", "cross_key_problems", "check_study_values", "load_study_config",
     "validate_config_files", "load_workflow_config", "git_commit", "package_versions", "software_versions",
     "provenance",
 ]

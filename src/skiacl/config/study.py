@@ -19,11 +19,15 @@ from .paths import DEFAULT_STUDY_FILE, STUDY_SCHEMA_FILE
 from .schema import dotted, fill_defaults, load_schema, validate_against_schema
 from .yamlio import display_name, load_yaml
 
-__all__ = ["IPOPT_SETS", "VARIANT_KEYS", "study_value_problems", "cross_key_problems", "check_study_values",
+__all__ = ["IPOPT_SETS", "VARIANT_KEYS", "STOP_RULE_KEYS", "study_value_problems", "cross_key_problems", "check_study_values",
            "load_study_config", "validate_config_files", "load_workflow_config"]
 
 #: The sections a sweep variant may set, deep-merged over the base config's.
 VARIANT_KEYS = ("model_overrides", "study", "ocp", "recording")
+
+#: Keys of ``ocp.refinement`` that are the landings' stop rule, neither OP_ref's nor OP_per(0)'s
+#: (the reference job's config leaves them out, skiacl.variants.reference_config).
+STOP_RULE_KEYS = ("envelope", "decision")
 
 #: The ocp keys that hold IPOPT option sets (extra_starts: a list of them).
 IPOPT_SETS = ("ipopt", "ipopt_per", "ipopt_warm")

@@ -9,13 +9,10 @@ import copy
 from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
-from ..config import STUDY_SCHEMA_FILE, section_defaults
+from ..config import STOP_RULE_KEYS, STUDY_SCHEMA_FILE, section_defaults
 
-# settings that change how OP_per(eps) is solved but not the problem OP_per(0) (nor its solution);
-# refinement: OP_per(0) is solved on the study mesh, the refined levels are OP_per(eps)'s (and the
-# shards' refinement carries the study's decision, which the reference's does not)
-SOLVE_PATH_ONLY = ("per_guess", "warm_start_from", "homotopy_steps", "ipopt_warm", "extra_starts", "continuation",
-                   "refinement")
+# settings that change how OP_per(eps) is solved but not the problem OP_per(0) (nor its solution)
+SOLVE_PATH_ONLY = ("per_guess", "warm_start_from", "homotopy_steps", "ipopt_warm", "extra_starts", "continuation")
 
 POSTURE = ("trunk", "hip_r", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l")
 TRACKED = ("hip_x", "hip_y") + POSTURE
@@ -141,11 +138,13 @@ class OcpSettings:
 
 def same_base_problem(a: OcpSettings, b: OcpSettings) -> bool:
     """True when settings ``a`` and ``b`` define the same OP_per(0) solve (every field equal except
-    the solve-path-only ones, :data:`SOLVE_PATH_ONLY`), so one's stored OP_per(0) solution and
+    the solve-path-only ones, :data:`SOLVE_PATH_ONLY`, and the refinement's stop rule,
+    :data:`STOP_RULE_KEYS`), so one's stored OP_per(0) solution and
     sensitivity serve the other. Compared as canonical JSON (tuples and lists alike)."""
     import json
 
     def key(s: OcpSettings) -> str:
-        return json.dumps({k: v for k, v in s.__dict__.items() if k not in SOLVE_PATH_ONLY}, sort_keys=True,
-                          default=str)
+        d = {k: v for k, v in s.__dict__.items() if k not in SOLVE_PATH_ONLY}
+        d["refinement"] = {k: v for k, v in dict(d.get("refinement") or {}).items() if k not in STOP_RULE_KEYS}
+        return json.dumps(d, sort_keys=True, default=str)
     return key(a) == key(b)
