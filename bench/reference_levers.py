@@ -9,7 +9,8 @@ each). Compared: OP_ref's objective, touchdown, t1, peaks and their error bar, a
 status, J2 and peaks on the study mesh, the quantities every landing inherits.
 
     python bench/reference_levers.py --recording results/base/recording.h5 --workers 2 \\
-        --variant cold='{}' --variant warm='{"refinement": {"reference_warm_start": true}}'
+        --variant cold='{"refinement": {"reference_warm_start": false, "reference_t1_from_first_level": false}, "base_starts": []}' \\
+        --variant default='{}'
 
 Writes ``bench/results/reference_levers.json`` (``--out``); with ``--save-dir`` also each
 variant's reference file (``DIR/<variant>/reference.h5``, for ``bench/op_per_0_starts.py``).
