@@ -82,21 +82,14 @@ def study_config(config: str) -> tuple[dict, dict]:
     return shard_config(variants["base"], src["model_hash"], __version__), variants["base"]
 
 
-def _merged(base: dict, over: dict) -> dict:
-    """``base`` with ``over`` merged in, mappings key by key."""
-    out = dict(base)
-    for k, v in over.items():
-        out[k] = _merged(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
-    return out
-
-
 def _problem(config: str, results: str, options: dict, print_level: int):
+    from skiacl.config import deep_merge
     from skiacl.jobs.montecarlo import perturbed_problem
 
     cfg, full = study_config(config)
     cfg["threshold_n"] = float(full["study"]["threshold"])  # the class threshold, N (not a solve input)
     options = dict(options)
-    cfg["ocp"] = _merged(cfg["ocp"], options.pop("ocp", {}))  # a variant's other ocp settings
+    cfg["ocp"] = deep_merge(cfg["ocp"], options.pop("ocp", {}))  # a variant's other ocp settings
     extra = dict(options, print_level=int(print_level))
     if print_level >= 5:
         extra["print_timing_statistics"] = "yes"

@@ -33,25 +33,17 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from benchio import REPO, save_json  # noqa: E402
 
 
-def merged(base: dict, over: dict) -> dict:
-    """``base`` with ``over`` merged in, mappings key by key."""
-    out = dict(base)
-    for k, v in over.items():
-        out[k] = merged(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
-    return out
-
-
 def _run(args) -> dict:
     name, config, recording, over, save_dir = args
     from skiacl import __version__
-    from skiacl.config import load_workflow_config
+    from skiacl.config import deep_merge, load_workflow_config
     from skiacl.data import load_validated
     from skiacl.model import SkierModel
     from skiacl.ocp import OcpSettings, TrackingData, solve_study_reference
     from skiacl.variants import variant_configs
 
     cfg = variant_configs(load_workflow_config([config]))["base"]
-    ocp = merged(dict(cfg["ocp"]), over)
+    ocp = deep_merge(cfg["ocp"], over)
     settings = OcpSettings.from_dict(ocp)
     model = SkierModel.from_config(cfg["model_parameters"], cfg["model_overrides"])
     data = TrackingData.from_recording(load_validated(recording))

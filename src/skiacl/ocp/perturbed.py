@@ -55,7 +55,7 @@ def solve_base(model: SkierModel, ref: ReferenceSolution, s: OcpSettings | None 
     z0 = np.clip(cold.tr.pack(X0, U0), lbx, ubx)
     best, tried = None, []
     for j, over in enumerate([{}] + [dict(o) for o in (s.base_starts or [])]):
-        tr = cold.tr if not over else _with_options(cold, {**s.ipopt_options(True), **over})
+        tr = cold.tr if not over else cold.transcription({**s.ipopt_options(True), **over}, log=lambda _m: None)
         t0 = time.perf_counter()
         sol = tr.solve(z0, lbx, ubx)
         rec = make_record(tr, sol, lbx, ubx, cold.s.touchdown_threshold, [sol["stats"].get("return_status")])
@@ -75,17 +75,9 @@ def solve_base(model: SkierModel, ref: ReferenceSolution, s: OcpSettings | None 
     if len(tried) > 1:
         log(f"OP_per(0): start {j} has the lowest J2 ({rec.objective:.6g}) of {len(tried)}")
     base = BaseSolution(rec.X, rec.U, sol["lam_x"], sol["lam_g"], rec.status, rec.return_status,
-                        rec.iterations, rec.objective, wall)
-    base.starts = tried
+                        rec.iterations, rec.objective, wall, starts=tried)
     base.sensitivity = sensitivity_or_none(cold, base, log)
     return base
-
-
-def _with_options(problem: "PerturbedProblem", options: dict):
-    """OP_per's transcription of ``problem`` on its mesh with other IPOPT ``options``."""
-    p = problem
-    return build_transcription(p.model, p.mesh, per_objective(p.model, p.s), ipopt_options=options,
-                               derivatives=p.s.derivatives, codegen=p.s.codegen, log=lambda _m: None)
 
 
 #: Named entries of ``ocp.extra_starts`` (the audit's independent starts, :mod:`skiacl.ocp.multistart`).
@@ -150,16 +142,12 @@ class PerturbedProblem:
                 raise ValueError(f"OP_per(0) solution has {self.base.X.shape[1]} nodes, OP_per's mesh "
                                  f"{self.mesh.n + 1}: it belongs to another mesh")
         log(f"OP_per: building NLP, {self.mesh.describe()}")
-        self.tr = build_transcription(model, self.mesh, per_objective(model, self.s),
-                                      ipopt_options=self.s.ipopt_options(True, warm=warm),
-                                      derivatives=self.s.derivatives, codegen=self.s.codegen, log=log)
+        self.tr = self.transcription(self.s.ipopt_options(True, warm=warm), log)
         log(f"OP_per: built in {self.tr.build_seconds:.1f} s ({self.tr.n_var} variables, {self.tr.n_con} constraints)")
         # multi-start: the same NLP solved again from other starts (:func:`extra_start_plan`)
         self.extra = []
         for j, (opts, cold, what) in enumerate(extra_start_plan(self.s, warm)):
-            tr = build_transcription(model, self.mesh, per_objective(model, self.s), ipopt_options=opts,
-                                     derivatives=self.s.derivatives, codegen=self.s.codegen, log=log)
-            self.extra.append((tr, cold))
+            self.extra.append((self.transcription(opts, log), cold))
             log(f"OP_per: extra start {j + 1}: {what}")
         self.posture_idx = np.array([coordinate_of(model, n) for n in POSTURE])
         self._spent = 0
@@ -170,6 +158,11 @@ class PerturbedProblem:
         self.ctr, self.sensitivity = None, None
         if self.s.continuation.get("enabled"):
             self.ctr, self.sensitivity = prepare(self, log)
+
+    def transcription(self, options: dict, log: Log = print) -> Transcription:
+        """OP_per's transcription on the study mesh with the IPOPT ``options``."""
+        return build_transcription(self.model, self.mesh, per_objective(self.model, self.s), ipopt_options=options,
+                                   derivatives=self.s.derivatives, codegen=self.s.codegen, log=log)
 
     def state_bounds(self, eps_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-node state bounds encoding the boundary conditions of OP_per(eps)."""

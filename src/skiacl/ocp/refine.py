@@ -440,6 +440,17 @@ def _run_levels(out: Refinement, coarse: Mesh, window: tuple, r: RefinementSetti
     return out
 
 
+def resolve_reference(model, data, s, src_mesh: Mesh, src, mesh: Mesh, duals: tuple | None = None,
+                      log: Log = print):
+    """OP_ref solved on ``mesh`` from the solution ``src`` (a SolveRecord) on ``src_mesh``
+    interpolated onto it (:func:`transfer`): primal only with OP_ref's cold options, or with
+    ``duals`` (src's (lam_x, lam_g)) a primal-dual warm start. Returns the ReferenceSolution."""
+    warm = duals if duals is not None else (None, None)
+    X0, U0, lx, lg = transfer(src_mesh, mesh, src.X, src.U, *warm, nx=model.nx, nu=model.nu)
+    return solve_reference(model, data, s, log=log, mesh=mesh, start=(X0, U0),
+                           duals=None if lx is None else (lx, lg))
+
+
 def refine_reference(model, data, ref, r: RefinementSettings, log: Log = print,
                      starts: list | None = None) -> Refinement:
     """OP_ref through the same levels and stop rule as an OP_per landing: each level refines the
@@ -472,11 +483,8 @@ def refine_reference(model, data, ref, r: RefinementSettings, log: Log = print,
         src_mesh, src, duals = prev_mesh, prev, lam[0]
         if warm and starts and j < len(starts) and starts[j][2] is not None:
             src_mesh, src, duals = starts[j]
-        duals = duals if (warm and duals is not None) else (None, None)
-        X0, U0, lx, lg = transfer(src_mesh, mesh, src.X, src.U, *duals, nx=model.nx, nu=model.nu)
         try:
-            sol = solve_reference(model, data, ref.settings, log=log, mesh=mesh, start=(X0, U0),
-                                  duals=None if lx is None else (lx, lg))
+            sol = resolve_reference(model, data, ref.settings, src_mesh, src, mesh, duals if warm else None, log)
         except Exception as exc:  # no touchdown, a build failure: a failed level, never raised
             log(f"OP_ref level {j}: {type(exc).__name__}: {exc}")
             return None, 0.0

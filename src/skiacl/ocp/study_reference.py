@@ -7,7 +7,7 @@ from typing import Callable
 
 from ..model import SkierModel
 from .perturbed import solve_base
-from .refine import RefinementSettings, refine_reference, transfer
+from .refine import RefinementSettings, refine_reference, resolve_reference
 from .settings import OcpSettings
 from .tracking import ReferenceSolution, TrackingData, reference_mesh, solve_reference, t1_node, with_node
 
@@ -57,10 +57,7 @@ def align_t1(model: SkierModel, data: TrackingData, ref: ReferenceSolution, log:
         log(f"OP_ref: t1 would be {(float(ref.mesh.nodes[k1]) - target) * 1e3:+.2f} ms from touchdown {td:.4f} s - "
             f"{s.t1_before_touchdown} s; solving again with a node at {target:.4f} s")
         warm = RefinementSettings.from_dict(s.refinement).reference_warm_start and ref.duals is not None
-        X0, U0, lx, lg = transfer(ref.mesh, mesh, ref.record.X, ref.record.U,
-                                  *(ref.duals if warm else (None, None)), nx=model.nx, nu=model.nu)
-        new = solve_reference(model, data, s, log=log, mesh=mesh, start=(X0, U0),
-                              duals=(lx, lg) if warm else None)
+        new = resolve_reference(model, data, s, ref.mesh, ref.record, mesh, ref.duals if warm else None, log)
         info["solves"] += 1
         if not new.record.ok:
             log(f"warning: OP_ref with the node at t1: {new.record.status}; t1 stays the nearest node")
