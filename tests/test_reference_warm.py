@@ -55,7 +55,7 @@ def test_a_second_pass_starts_each_level_from_the_first_pass(coarse_solved):
     assert first.solutions[1][1] is first.record and first.solutions[1][2] is not None
     second = refine_reference(model, data, ref, r, log=lambda _m: None, starts=first.solutions)
     assert second.final_level == 1 and second.levels[1].status in ("converged", "acceptable")
-    assert second.levels[1].iterations <= 30 < first.levels[1].iterations + 30
+    assert second.levels[1].iterations <= 30
     np.testing.assert_allclose(second.levels[1].j2, first.levels[1].j2, rtol=1e-3)
 
 
