@@ -31,7 +31,11 @@ COARSE = {"mesh_step": 0.02, "mesh_fine_step": None, "reference_before_touchdown
           "reference_after_touchdown": 0.06, "ipopt": {"mu_init": 1e-3, "max_iter": 1500},
           # one OP_ref solve per session: t1 alignment and OP_ref's refinement are tested on the
           # tiny study's reference (tests/test_reference_refinement.py)
-          "t1_alignment": "nearest_node"}
+          "t1_alignment": "nearest_node",
+          # the solver tests exercise the warm start from OP_per(0) (its duals, the continuation,
+          # the audit's kinematic start); the default branch from OP_ref's trajectory is the tiny
+          # study's (config/test.yaml, tests/test_workflow_e2e.py) and tests/test_ocp_audit.py's
+          "warm_start_from": "op_per_0"}
 
 
 @pytest.fixture(scope="session")

@@ -228,13 +228,13 @@ def test_reference_places_t1_from_the_first_level(monkeypatch):
     from skiacl.ocp import study_reference as sr
     from skiacl.ocp.settings import OcpSettings
     calls = []
-    s = OcpSettings.from_dict({"refinement": {"enabled": True, "reference_t1_from_first_level": True},
-                               "warm_start_from": "reference"})
+    s = OcpSettings.from_dict({"refinement": {"enabled": True, "reference_t1_from_first_level": True}})
 
     def fake_ref(tag):
         return SimpleNamespace(tag=tag, record=SimpleNamespace(ok=True), settings=s, refinement=None)
 
     monkeypatch.setattr(sr, "solve_reference", lambda *a, **k: fake_ref("first"))
+    monkeypatch.setattr(sr, "solve_base", lambda *a, **k: None)  # OP_per(0) is not what this tests
     monkeypatch.setattr(sr, "refine_reference",
                         lambda model, data, ref, r, log=None, starts=None: calls.append(("refine", ref.tag, tuple(r.fine_steps))))
     for moved in (True, False):

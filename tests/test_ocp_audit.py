@@ -115,7 +115,12 @@ def test_start_settings():
     assert ref.warm_start_from == "reference" and not ref.continuation["enabled"] and ref.extra_starts == []
     assert start_settings(s, "adaptive").ipopt_warm["mu_strategy"] == "adaptive"
     assert not repeats_main_path(s, "kinematic")  # with continuation the kinematic start is independent
-    assert repeats_main_path(OcpSettings(), "kinematic") and not repeats_main_path(OcpSettings(), "adaptive")
+    # the default branch starts from OP_ref's trajectory: the reference start repeats it
+    assert repeats_main_path(OcpSettings(), "reference") and not repeats_main_path(OcpSettings(), "kinematic")
+    warm = OcpSettings.from_dict({"warm_start_from": "op_per_0"})
+    assert repeats_main_path(warm, "kinematic") and not repeats_main_path(warm, "reference")
+    assert not any(repeats_main_path(s, "adaptive") for s in (OcpSettings(), warm))
+    assert not repeats_main_path(OcpSettings.from_dict({"per_guess": "ramp"}), "reference")
     with pytest.raises(ValueError, match=r"study\.audit\.starts: unknown start 'bogus'"):
         start_settings(s, "bogus")
 

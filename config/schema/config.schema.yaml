@@ -192,11 +192,16 @@ properties:
           keep the reference's tendon lengths) or "ramp" (perturbation fading linearly to 0 at T)
       warm_start_from:
         enum: [op_per_0, reference]
-        default: op_per_0
+        default: reference
         description: >-
-          what OP_per(eps) starts from: "op_per_0" (the unperturbed landing solved once with
-          OP_per's objective, primal and dual values, stored in the reference file) or
-          "reference" (OP_ref's trajectory, primal only: the first version)
+          what the study's own path of OP_per(eps) (the branch) starts from: "reference"
+          (OP_ref's trajectory with the per_guess offsets, primal only, IPOPT's cold start;
+          the default since 0.12.0: it reached a lower J2 than "op_per_0" on most landings that
+          certification compared, bench/results/certify_band.json, default_study/ and
+          study_cost_branch.json) or "op_per_0" (the unperturbed landing solved once with
+          OP_per's objective, primal and dual values, stored in the reference file; the
+          default of 0.4.0-0.11.0). OP_per(0) is solved in the reference job either way: the
+          kinematic and adaptive starts of the audit and certification start from it
       reference_initial_velocity:
         enum: [state, ballistic, free]
         default: state
@@ -545,9 +550,11 @@ properties:
                          description: "at least this many landings audited (at most n)"}
           starts:
             description: >-
-              the independent starts: "kinematic" (today's warm start from OP_per(0), skipped when
-              it is the study's own path, i.e. without continuation), "reference" (OP_ref's
-              trajectory, primal only) and "adaptive" (the warm start with IPOPT's adaptive barrier)
+              the independent starts: "kinematic" (the warm start from OP_per(0)), "reference"
+              (OP_ref's trajectory, primal only) and "adaptive" (the warm start from OP_per(0)
+              with IPOPT's adaptive barrier); the start that is the study's own path
+              (ocp.warm_start_from with the kinematic guess, without continuation or extra
+              starts) is skipped, its solution being the landing's own
             type: array
             items: {enum: [kinematic, reference, adaptive]}
             uniqueItems: true
@@ -605,7 +612,7 @@ properties:
             items: {enum: [kinematic, reference, adaptive]}
             uniqueItems: true
             minItems: 1
-            default: [reference, adaptive]
+            default: [kinematic, reference, adaptive]
           screen:
             description: >-
               stop refining a start once even the lowest J2 its refinement could still reach

@@ -5,4 +5,4 @@ Computer Methods in Biomechanics and Biomedical Engineering 22(1):3-10,
 doi:10.1080/10255842.2018.1522534.
 """
 
-__version__ = "0.11.0"
+__version__ = "0.12.0"

@@ -5,10 +5,12 @@ property of the solver's path. The audit re-solves a seeded sample of the landin
 (:func:`skiacl.study.audit.audit_sample`) from each of these starts and records J2, the peak ACL
 forces and the status of each, next to the study's own solution:
 
-* ``kinematic``: the study's warm start, OP_per(0)'s primal-dual solution with the kinematic guess's
-  offsets, then the homotopy fallback (the study's own path when ``ocp.continuation`` is off, so
-  then it is not repeated);
+* ``kinematic``: the warm start from OP_per(0)'s primal-dual solution with the kinematic guess's
+  offsets, then the homotopy fallback;
 * ``reference``: OP_ref's trajectory with the kinematic guess, primal only, a cold IPOPT start;
+
+(the one that is the study's own path, ``ocp.warm_start_from`` without continuation or extra
+starts, is not repeated: :func:`repeats_main_path`);
 * ``adaptive``: the study's warm start with IPOPT's adaptive barrier (``mu_strategy: adaptive``).
 
 Each start's result is one entry of the landing's ``attempts``
@@ -56,12 +58,17 @@ def audit_entry(start: str, rec) -> str:
     return f"audit_{start}:{rec.status}:J2={rec.objective:.10g}:acl={r:.8g}/{l:.8g}:it={rec.iterations}"
 
 
+#: the start that is the study's own path for each ``ocp.warm_start_from``
+MAIN_PATH_START = {"op_per_0": "kinematic", "reference": "reference"}
+
+
 def repeats_main_path(s: OcpSettings, start: str) -> bool:
-    """True when ``start`` is the study's own solve path (the kinematic warm start while the
-    continuation and extra starts are off): its result would be the landing's own, so it is not
-    solved again."""
-    return (start == "kinematic" and not s.continuation.get("enabled") and not s.extra_starts
-            and s.warm_start_from == "op_per_0" and s.per_guess == "kinematic")
+    """True when ``start`` is the study's own solve path (``kinematic`` for the warm start from
+    OP_per(0), ``reference`` for the start from OP_ref's trajectory, each with the kinematic
+    guess, while the continuation and extra starts are off): its result would be the landing's
+    own, so it is not solved again."""
+    return (start == MAIN_PATH_START.get(s.warm_start_from) and not s.continuation.get("enabled")
+            and not s.extra_starts and s.per_guess == "kinematic")
 
 
 class Auditor:

@@ -107,9 +107,10 @@ def extra_start_plan(s: OcpSettings, warm: bool) -> list[tuple[dict, bool, str]]
 class PerturbedProblem:
     """OP_per built once for a reference; :meth:`solve` handles one perturbation.
 
-    With ``warm_start_from: op_per_0`` (default) every landing starts from OP_per(0)'s primal
-    and dual solution (``base``, or ``ref.base``, else solved here once) with IPOPT's warm-start
-    options; with ``reference`` from OP_ref's trajectory, primal only.
+    With ``warm_start_from: reference`` (default since 0.12.0) every landing starts from OP_ref's
+    trajectory with the guess's offsets, primal only, IPOPT's cold start; with ``op_per_0`` from
+    OP_per(0)'s primal and dual solution (``base``, or ``ref.base``, else solved here once) with
+    IPOPT's warm-start options.
     """
 
     def __init__(self, model: SkierModel, ref: ReferenceSolution, s: OcpSettings | None = None, log: Log = print,

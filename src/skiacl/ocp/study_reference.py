@@ -88,9 +88,10 @@ def _first_level_only(model: SkierModel, data: TrackingData, ref: ReferenceSolut
 
 
 def solve_study_reference(model: SkierModel, data: TrackingData, s: OcpSettings, log: Log = print) -> ReferenceSolution:
-    """OP_ref (refined with ``ocp.refinement``, t1 placed by :func:`align_t1`), plus OP_per(0) as
-    the study's warm start when ``warm_start_from`` is ``op_per_0`` and OP_ref converged (stored
-    with the reference, so every shard starts from the same point).
+    """OP_ref (refined with ``ocp.refinement``, t1 placed by :func:`align_t1`), plus OP_per(0) when
+    OP_ref converged, whatever ``warm_start_from`` (stored with the reference: the study's warm
+    start with ``op_per_0``, and the start of the audit's and certification's ``kinematic`` and
+    ``adaptive`` starts, so that every shard and certify job starts from the same point).
 
     With ``t1_alignment: mesh`` and ``refinement.reference_t1_from_first_level`` the first solve
     is refined to its first level only, t1's node is placed from that touchdown, and the
@@ -110,7 +111,7 @@ def solve_study_reference(model: SkierModel, data: TrackingData, s: OcpSettings,
         ref = _refined(model, data, ref, log)
         if ref.record.ok:
             ref = align_t1(model, data, ref, log)
-    if s.warm_start_from == "op_per_0" and ref.record.ok:
+    if ref.record.ok:
         try:
             ref.base = solve_base(model, ref, s, log=log)
         except RuntimeError as exc:  # the study falls back to the reference warm start

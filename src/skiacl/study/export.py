@@ -168,7 +168,7 @@ def load_trajectory(kind: str, *, reference: str | os.PathLike | None = None,
         return Trajectory("reference", kind, r.t, r.X, r.U, r.analysis.acl, float(r.analysis.touchdown),
                           {**meta, "status": r.status})
     if ref.base is None:
-        why = ref.base_failure or "the study warm-starts from the reference (warm_start_from: reference)"
+        why = ref.base_failure or "a reference written before skiacl 0.12.0 with warm_start_from: reference"
         raise ValueError(f"{reference}: holds no OP_per(0) solution ({why})")
     mesh = ref.mesh.sub(ref.k1)
     if model is None:
