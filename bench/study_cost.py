@@ -23,6 +23,11 @@ here; it reads what the runs stored:
 
     python bench/study_cost.py --old /tmp/old/results/base --new /tmp/new/results/base \
         [--out bench/results/study_cost.json]
+
+Two designs can also be two variants of one run (``config/branch_design.yaml``: 0.11.0's design
+against 0.12.0's, ``--old results/op_per_0_branch --new results/base``, with ``--old-label`` and
+``--new-label``); they then share the reference job, whose benchmark is in the base variant's
+directory and is reported for both (``reference_shared``).
 """
 from __future__ import annotations
 
@@ -211,8 +216,10 @@ def compare(old, new, threshold: float) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--old", type=Path, required=True, help="0.8.0's results/<variant> directory")
-    ap.add_argument("--new", type=Path, required=True, help="0.9.0's results/<variant> directory")
+    ap.add_argument("--old", type=Path, required=True, help="the old design's results/<variant> directory")
+    ap.add_argument("--new", type=Path, required=True, help="the new design's results/<variant> directory")
+    ap.add_argument("--old-label", default="0.8.0", help="what the old design is (the printed table, the JSON)")
+    ap.add_argument("--new-label", default="0.9.0", help="what the new design is")
     ap.add_argument("--threshold", type=float, default=2000.0)
     ap.add_argument("--cores", type=int, default=2, help="cores of the extrapolation to n = 1000")
     ap.add_argument("--out", type=Path, default=REPO / "bench" / "results" / "study_cost.json")
@@ -232,13 +239,18 @@ def main(argv=None) -> int:
     fo, fn = fraction(dfo), fraction(dfn, failed_both_ways=True)
     lo, hi = fo["numerical_bounds"]
     inside = lo - 1e-12 <= fn["fraction"] <= hi + 1e-12
+    for d, other in ((old, new), (new, old)):  # variants of one run share the reference job
+        if d["reference_wall_s"] is None and other["reference_wall_s"] is not None:
+            d["reference_wall_s"], d["reference_cpu_s"] = other["reference_wall_s"], other["reference_cpu_s"]
+            d["reference_shared"] = True
     ext = {}
     for name, d in (("old", old), ("new", new)):
         ref = d["reference_wall_s"] or 0.0
         ext[name] = {"n": 1000, "cores": a.cores,
                      "hours": (ref + 1000 * d["mean_cpu_per_landing_s"] / a.cores) / 3600.0,
                      "how": "reference job's wall time + 1000 x mean CPU per landing / cores"}
-    out = {"benchmark": "study_cost", "note": a.note, "old": old, "new": new,
+    out = {"benchmark": "study_cost", "note": a.note, "labels": {"old": a.old_label, "new": a.new_label},
+           "old": old, "new": new,
            "n_compared": cmp_["n_compared"], "class_agreement": cmp_["class_agreement"],
            "class_agreement_all": cmp_["class_agreement_all"],
            "n_improved": cmp_["n_improved"], "j2_not_higher_fraction": cmp_["j2_not_higher_fraction"],
@@ -251,23 +263,24 @@ def main(argv=None) -> int:
                     "old_provenance": _prov(a.old, shards), "new_provenance": _prov(a.new, shards)},
            "versions": package_versions()}
     save_json(out, a.out)
-    print(f"{'':28s}{'0.8.0':>12s}{'0.9.0':>12s}")
+    print(f"{'':28s}{a.old_label:>16s}{a.new_label:>16s}")
     for k, lab in (("mean_cpu_per_landing_s", "mean CPU / landing (s)"), ("median_cpu_per_landing_s", "median (s)"),
                    ("shard_cpu_per_landing_s", "  shards / landing (s)"), ("certify_cpu_per_landing_s",
                                                                          "  certify / landing (s)"),
                    ("iterations_per_landing", "iterations / landing"), ("cpu_per_iteration_ms", "CPU / iteration (ms)"),
                    ("reference_cpu_s", "reference CPU (s)"), ("reference_wall_s", "reference wall (s)"),
                    ("n_certified", "landings certified"), ("n_failed", "landings failed")):
-        print(f"{lab:28s}{_f(old[k]):>12s}{_f(new[k]):>12s}")
+        print(f"{lab:28s}{_f(old[k]):>16s}{_f(new[k]):>16s}")
     for s in ("level0", "refinement", "certification", "audit"):
-        print(f"{'it/landing ' + s:28s}{_f(old['stages'][s]['iterations_per_landing']):>12s}"
-              f"{_f(new['stages'][s]['iterations_per_landing']):>12s}")
+        print(f"{'it/landing ' + s:28s}{_f(old['stages'][s]['iterations_per_landing']):>16s}"
+              f"{_f(new['stages'][s]['iterations_per_landing']):>16s}")
     print(f"same class on {cmp_['n_same_class_all']} of {cmp_['n_both_included']} landings; "
           f"class agreement {cmp_['n_same_class']} of {cmp_['n_compared']} ({100 * cmp_['class_agreement']:.1f} %), "
           f"{cmp_['n_improved']} improved; J2 not higher on {100 * cmp_['j2_not_higher_fraction']:.1f} %")
-    print(f"fraction 0.8.0 {fo['n_injury_prone']}/{fo['n_included']} bounds {lo:.3f}-{hi:.3f}; "
-          f"0.9.0 {fn['n_injury_prone']}/{fn['n_included']} = {fn['fraction']:.3f} (inside: {inside})")
-    print(f"n = 1000 on {a.cores} cores: 0.8.0 {ext['old']['hours']:.1f} h, 0.9.0 {ext['new']['hours']:.1f} h")
+    print(f"fraction {a.old_label} {fo['n_injury_prone']}/{fo['n_included']} bounds {lo:.3f}-{hi:.3f}; "
+          f"{a.new_label} {fn['n_injury_prone']}/{fn['n_included']} = {fn['fraction']:.3f} (inside: {inside})")
+    print(f"n = 1000 on {a.cores} cores: {a.old_label} {ext['old']['hours']:.1f} h, "
+          f"{a.new_label} {ext['new']['hours']:.1f} h")
     print(f"wrote {a.out}")
     return 0
 

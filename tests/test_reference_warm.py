@@ -74,3 +74,28 @@ def test_op_per_0_keeps_the_lowest_j2_of_its_starts(coarse_reference):
     ok = [t for t in base.starts if t["status"] in ("converged", "acceptable")]
     assert ok and base.objective == min(t["j2"] for t in ok)
     assert base.starts[1]["options"] == {"mumps_pivot_order": 2}
+
+
+def test_op_per_0_starts_in_processes_are_the_serial_solves(coarse_reference):
+    """OP_per(0)'s starts solved in two forked processes (the reference rule's threads) are the
+    solves made one after another here: each child runs the same IPOPT solve from the same point
+    with the same options in a copy of this process, so the results are bitwise equal (IPOPT
+    and MUMPS are deterministic for one input in one binary; threads are limited to one). The
+    chosen start and the base's trajectory therefore equal the serial ones exactly."""
+    import sys
+    from skiacl.ocp.perturbed import solve_base
+    from skiacl.ocp.records import replace_settings
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the starts run in forked processes on Linux only")
+    model, ref = coarse_reference
+    s = replace_settings(ref.settings, base_starts=[{"mumps_pivot_order": 2}, {"mu_init": 1e-2}])
+    lines: list[str] = []
+    serial = solve_base(model, ref, s, log=lambda _m: None, workers=1)
+    forked = solve_base(model, ref, s, log=lines.append, workers=2)
+    assert any("3 starts in 2 processes" in m for m in lines), lines
+    drop = ("wall_seconds",)
+    assert [{k: v for k, v in t.items() if k not in drop} for t in forked.starts] == \
+        [{k: v for k, v in t.items() if k not in drop} for t in serial.starts]
+    np.testing.assert_array_equal(forked.X, serial.X)
+    np.testing.assert_array_equal(forked.lam_g, serial.lam_g)
+    assert forked.objective == serial.objective

@@ -347,8 +347,9 @@ def test_perturbations_and_results_do_not_depend_on_shard_size(study, tmp_path):
 def test_certification_runs_on_the_stored_shards_and_solves_nothing_else(study, tmp_path):
     """study.certify turned on over the finished tiny study: only the certify jobs (one per shard)
     and the merge run, no shard is solved again (certification is not in the shards' params). The
-    band is widened to hold every converged landing, so each is solved again from the reference
-    start. Checked as properties of what IPOPT returned on this machine, not as numbers: the
+    band is widened to hold every converged landing, so each is solved again from the kinematic
+    start (the warm start from OP_per(0); the branch starts from OP_ref's trajectory, so a
+    ``reference`` start would repeat it and is not solved). Checked as properties of what IPOPT returned on this machine, not as numbers: the
     certified landings are exactly those the band rule picks from the shards' rows; each keeps
     the branch's and the start's entries, and reports the lower J2 by the audit's rule; every
     other landing is stored exactly as its shard holds it."""
@@ -359,7 +360,7 @@ def test_certification_runs_on_the_stored_shards_and_solves_nothing_else(study, 
     cfg = yaml.safe_load((tree / CONFIG).read_text())
     # (failed landings are not solved from the starts here: that path is tested with stand-ins in
     # tests/test_certify.py, and the tiny study's failed landings would cost CI a cold solve each)
-    cfg["study"]["certify"] = {"enabled": True, "band": [0.0, 1000.0], "starts": ["reference"], "failed": False}
+    cfg["study"]["certify"] = {"enabled": True, "band": [0.0, 1000.0], "starts": ["kinematic"], "failed": False}
     (tree / "config/certify.yaml").write_text(yaml.safe_dump(cfg))
     args = ("results/base/landings.h5", "--configfile", "config/certify.yaml")
     r = run(tree, *args, label="certification of the tiny study: 2 certify jobs + merge")
@@ -375,11 +376,11 @@ def test_certification_runs_on_the_stored_shards_and_solves_nothing_else(study, 
                 assert str(df.loc[j, col]) == str(shards.loc[j, col]), (j, col)
             continue
         sols, chosen = parse_certify(df.loc[j, "attempts"])
-        assert list(sols) == ["branch", "reference"]
+        assert list(sols) == ["branch", "kinematic"]
         assert sols["branch"]["j2"] == pytest.approx(shards.loc[j, "objective"], rel=1e-9)
-        ref_ok = sols["reference"]["status"] in ("converged", "acceptable")
-        lower = ref_ok and sols["reference"]["j2"] < sols["branch"]["j2"] * (1 - SAME_J2)
-        assert chosen == ("reference" if lower else "branch")
+        kin_ok = sols["kinematic"]["status"] in ("converged", "acceptable")
+        lower = kin_ok and sols["kinematic"]["j2"] < sols["branch"]["j2"] * (1 - SAME_J2)
+        assert chosen == ("kinematic" if lower else "branch")
         assert df.loc[j, "objective"] == pytest.approx(sols[chosen]["j2"], rel=1e-9)
         assert df.loc[j, "iterations"] >= shards.loc[j, "iterations"]
     log = (tree / "results/base/logs/certify_0.log").read_text()

@@ -30,7 +30,9 @@ rule reference:
     params:
         cfg=reference_params,
         allow_failed=study_value("allow_failed_reference"),
-    threads: 1
+    # OP_per(0)'s starts (ocp.base_starts) in two processes at once; OP_ref itself is serial, and
+    # every other solve job waits for this one, so the second core would be idle
+    threads: 2
     resources:
         mem_mb=lambda w, attempt: vcfg(w)["resources"]["reference"]["mem_mb"] * attempt,
         runtime=lambda w, attempt: vcfg(w)["resources"]["reference"]["runtime"] * attempt,

@@ -15,6 +15,7 @@ from ..model import SkierModel
 from ..ocp import OcpSettings, PerturbedProblem, TrackingData, solve_study_reference
 from ..ocp.analysis import landing_height
 from ..ocp.io import load_reference, save_reference
+from ..ocp.records import replace_settings
 from ..ocp.refine import RefinementSettings
 from ..variants import load_configured_recording
 from .environment import Log, read_json, stamp, write_json
@@ -92,7 +93,9 @@ def unperturbed_figures(model, ref, log: Log = stamp, refine: bool = False) -> d
                                                  "l": float(an.peak_time_after_igc[1])},
                        "starts": list(ref.base.starts)}
     if refine and RefinementSettings.from_dict(ref.settings.refinement).enabled:
-        res = PerturbedProblem(model, ref, ref.settings, log=log).solve(np.zeros(7), index=-1, settle=False)
+        # refined from OP_per(0)'s own solution (the lowest J2 of its starts), whatever the study's branch starts from
+        warm = replace_settings(ref.settings, warm_start_from="op_per_0")
+        res = PerturbedProblem(model, ref, warm, log=log).solve(np.zeros(7), index=-1, settle=False)
         if res.refinement is not None:
             rs = refinement_summary(res.refinement)
             out["op_per_0"]["refinement"] = rs  # peak_acl_n and j2 above stay the study mesh's
@@ -104,17 +107,18 @@ def unperturbed_figures(model, ref, log: Log = stamp, refine: bool = False) -> d
 
 def run_reference(out_h5: str | os.PathLike, out_json: str | os.PathLike, recording_json: str | os.PathLike,
                   recording_h5: str | os.PathLike, cfg: Mapping, *, allow_failed: bool = False,
-                  extra_provenance: Mapping | None = None, log: Log = stamp) -> dict:
+                  extra_provenance: Mapping | None = None, workers: int = 1, log: Log = stamp) -> dict:
     """Solve OP_ref on the validated recording (``recording_h5``, written by :func:`run_recording`)
     and save it (``skiacl.ocp.io.save_reference``: touchdown, IGC posture, t1, trajectories,
     provenance) plus a JSON summary. ``cfg`` is :func:`skiacl.variants.reference_config`. A
     reference that did not converge raises unless ``allow_failed``; the failed solution is then
-    kept next to the output as ``<out>.failed.h5`` for inspection."""
+    kept next to the output as ``<out>.failed.h5`` for inspection. OP_per(0)'s starts are solved
+    in ``workers`` processes at once (the rule's threads; OP_ref itself is serial)."""
     rec_summary = read_json(recording_json)
     settings = OcpSettings.from_dict(cfg["ocp"])
     rec = load_validated(recording_h5)
     model = SkierModel.from_config(cfg["model_parameters"], cfg["model_overrides"])
-    ref = solve_study_reference(model, TrackingData.from_recording(rec), settings, log=log)
+    ref = solve_study_reference(model, TrackingData.from_recording(rec), settings, log=log, base_workers=workers)
     r = ref.record
     pa = ref.final.analysis  # the refined OP_ref's peaks when ocp.refinement is enabled
     extra = {"kind_of_run": "OP_ref", "recording": str(cfg["recording"]["path"]),

@@ -9,6 +9,7 @@ unperturbed landing, is every landing's warm start (:func:`solve_base`).
 """
 from __future__ import annotations
 
+import sys
 import time
 from typing import Callable
 
@@ -39,12 +40,14 @@ def fade(t: np.ndarray, t_a: float, t_b: float) -> tuple[np.ndarray, np.ndarray]
 
 
 def solve_base(model: SkierModel, ref: ReferenceSolution, s: OcpSettings | None = None,
-               log: Log = print) -> BaseSolution:
+               log: Log = print, workers: int = 1) -> BaseSolution:
     """Solve OP_per(0) from the reference (cold start, OP_per's IPOPT options), and once more with
     each entry of ``ocp.base_starts`` (IPOPT options merged over OP_per's); the converged solve
     with the lowest J2 is the base (OP_per(0) has several local optima, and every landing's warm
     start is this one). Its ``starts`` lists every solve (options, status, J2, iterations,
-    seconds). Raises if none converges: without it the study has no consistent warm start."""
+    seconds). With ``workers`` > 1 (on Linux) the starts are solved in that many forked processes
+    at once, each the same IPOPT solve from the same point as in this process (:func:`_base_sols`).
+    Raises if none converges: without it the study has no consistent warm start."""
     s = s or ref.settings
     cold = PerturbedProblem(model, ref, replace_settings(s, warm_start_from="reference",
                                                          continuation=dict(s.continuation, enabled=False)),
@@ -53,20 +56,18 @@ def solve_base(model: SkierModel, ref: ReferenceSolution, s: OcpSettings | None 
     xl, xh = cold.state_bounds(np.zeros(len(POSTURE)))
     lbx, ubx = cold.tr.bounds(xl, xh)
     z0 = np.clip(cold.tr.pack(X0, U0), lbx, ubx)
+    overs = [{}] + [dict(o) for o in (s.base_starts or [])]
     best, tried = None, []
-    for j, over in enumerate([{}] + [dict(o) for o in (s.base_starts or [])]):
-        tr = cold.tr if not over else cold.transcription({**s.ipopt_options(True), **over}, log=lambda _m: None)
-        t0 = time.perf_counter()
-        sol = tr.solve(z0, lbx, ubx)
-        rec = make_record(tr, sol, lbx, ubx, cold.s.touchdown_threshold, [sol["stats"].get("return_status")])
-        wall = time.perf_counter() - t0
+    for j, (over, sol) in enumerate(zip(overs, _base_sols(cold, s, overs, z0, lbx, ubx, workers, log))):
+        rec = make_record(cold.tr, sol, lbx, ubx, cold.s.touchdown_threshold, [sol["stats"].get("return_status")])
+        wall = float(sol["wall"])
         what = "OP_per's options" if not over else f"options {over}"
         log(f"OP_per(0) start {j} ({what}): {rec.status} ({rec.return_status}) in {rec.iterations} iterations, "
             f"{wall:.1f} s, objective {rec.objective:.6g}")
         tried.append({"options": over, "status": rec.status, "j2": float(rec.objective),
                       "iterations": int(rec.iterations), "wall_seconds": wall})
         if rec.ok and (best is None or rec.objective < best[1].objective):
-            best = (j, rec, sol, wall, tr)
+            best = (j, rec, sol, wall, cold.tr)
     if best is None:
         raise RuntimeError(f"OP_per(0) (the unperturbed landing with OP_per's objective) did not converge from "
                            f"any of its {len(tried)} start(s): {[t['status'] for t in tried]}; "
@@ -78,6 +79,43 @@ def solve_base(model: SkierModel, ref: ReferenceSolution, s: OcpSettings | None 
                         rec.iterations, rec.objective, wall, starts=tried)
     base.sensitivity = sensitivity_or_none(cold, base, log)
     return base
+
+
+_BASE_JOB: dict = {}  # what the forked workers of _base_sols read (set before the fork)
+
+
+def _base_solve(j: int) -> dict:
+    """Start ``j`` of :data:`_BASE_JOB`: the IPOPT solve of OP_per(0) with its options (a worker)."""
+    job = _BASE_JOB
+    over = job["overs"][j]
+    cold, s = job["cold"], job["s"]
+    tr = cold.tr if not over else cold.transcription({**s.ipopt_options(True), **over}, log=lambda _m: None)
+    return tr.solve(job["z0"], job["lbx"], job["ubx"])
+
+
+def _base_sols(cold: "PerturbedProblem", s: OcpSettings, overs: list, z0, lbx, ubx, workers: int,
+               log: Log) -> list[dict]:
+    """The IPOPT solutions (:meth:`Transcription.solve`) of OP_per(0) from each entry of ``overs``
+    (IPOPT options over OP_per's; {} = OP_per's own), in order: one after another, or with
+    ``workers`` > 1 on Linux in that many forked processes (each builds its start's NLP and solves
+    it; CasADi and IPOPT are single-threaded here, the thread limits are inherited). A pool that
+    cannot run falls back to solving here."""
+    _BASE_JOB.update(cold=cold, s=s, overs=overs, z0=z0, lbx=lbx, ubx=ubx)
+    try:
+        n = min(int(workers), len(overs))
+        if n > 1 and sys.platform.startswith("linux"):
+            import multiprocessing as mp
+            t0 = time.perf_counter()
+            try:
+                with mp.get_context("fork").Pool(n) as pool:
+                    out = pool.map(_base_solve, range(len(overs)), chunksize=1)
+                log(f"OP_per(0): {len(overs)} starts in {n} processes, {time.perf_counter() - t0:.1f} s")
+                return out
+            except Exception as exc:  # e.g. no fork allowed: the same solves, serially
+                log(f"OP_per(0): the {n} processes failed ({type(exc).__name__}: {exc}); solving the starts here")
+        return [_base_solve(j) for j in range(len(overs))]
+    finally:
+        _BASE_JOB.clear()
 
 
 #: Named entries of ``ocp.extra_starts`` (the audit's independent starts, :mod:`skiacl.ocp.multistart`).

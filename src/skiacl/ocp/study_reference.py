@@ -87,11 +87,13 @@ def _first_level_only(model: SkierModel, data: TrackingData, ref: ReferenceSolut
     return ref
 
 
-def solve_study_reference(model: SkierModel, data: TrackingData, s: OcpSettings, log: Log = print) -> ReferenceSolution:
+def solve_study_reference(model: SkierModel, data: TrackingData, s: OcpSettings, log: Log = print,
+                          base_workers: int = 1) -> ReferenceSolution:
     """OP_ref (refined with ``ocp.refinement``, t1 placed by :func:`align_t1`), plus OP_per(0) when
     OP_ref converged, whatever ``warm_start_from`` (stored with the reference: the study's warm
     start with ``op_per_0``, and the start of the audit's and certification's ``kinematic`` and
-    ``adaptive`` starts, so that every shard and certify job starts from the same point).
+    ``adaptive`` starts, so that every shard and certify job starts from the same point);
+    OP_per(0)'s starts in ``base_workers`` processes at once (:func:`~skiacl.ocp.perturbed.solve_base`).
 
     With ``t1_alignment: mesh`` and ``refinement.reference_t1_from_first_level`` the first solve
     is refined to its first level only, t1's node is placed from that touchdown, and the
@@ -113,7 +115,7 @@ def solve_study_reference(model: SkierModel, data: TrackingData, s: OcpSettings,
             ref = align_t1(model, data, ref, log)
     if ref.record.ok:
         try:
-            ref.base = solve_base(model, ref, s, log=log)
+            ref.base = solve_base(model, ref, s, log=log, workers=base_workers)
         except RuntimeError as exc:  # the study falls back to the reference warm start
             ref.base_failure = str(exc)
             log(f"warning: {exc}; OP_per will start from the reference trajectory")
