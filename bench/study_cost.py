@@ -224,6 +224,9 @@ def main(argv=None) -> int:
     ap.add_argument("--cores", type=int, default=2, help="cores of the extrapolation to n = 1000")
     ap.add_argument("--out", type=Path, default=REPO / "bench" / "results" / "study_cost.json")
     ap.add_argument("--note", default="", help="what the two runs were (stored in the JSON)")
+    ap.add_argument("--old-failed-both-ways", action="store_true",
+                    help="count the old design's failed landings both ways in its numerical bounds too (a design "
+                         "of 0.9.0 or later; 0.8.0 excluded them)")
     ap.add_argument("--finished-shards", action="store_true",
                     help="compare the shards both runs have certified (runs still going), not landings.h5")
     a = ap.parse_args(argv)
@@ -236,7 +239,7 @@ def main(argv=None) -> int:
     old, dfo = design(a.old, a.threshold, shards)
     new, dfn = design(a.new, a.threshold, shards)
     cmp_ = compare(dfo, dfn, a.threshold)
-    fo, fn = fraction(dfo), fraction(dfn, failed_both_ways=True)
+    fo, fn = fraction(dfo, failed_both_ways=a.old_failed_both_ways), fraction(dfn, failed_both_ways=True)
     lo, hi = fo["numerical_bounds"]
     inside = lo - 1e-12 <= fn["fraction"] <= hi + 1e-12
     for d, other in ((old, new), (new, old)):  # variants of one run share the reference job

@@ -121,6 +121,11 @@ def test_start_settings():
     assert repeats_main_path(warm, "kinematic") and not repeats_main_path(warm, "reference")
     assert not any(repeats_main_path(s, "adaptive") for s in (OcpSettings(), warm))
     assert not repeats_main_path(OcpSettings.from_dict({"per_guess": "ramp"}), "reference")
+    # certification's default starts (config schema) solve the two that are not the branch
+    from skiacl.config.study import load_study_config
+    starts = load_study_config()["study"]["certify"]["starts"]
+    assert Auditor(None, None, OcpSettings(), starts).starts == ["kinematic", "adaptive"]
+    assert Auditor(None, None, warm, starts).starts == ["reference", "adaptive"]
     with pytest.raises(ValueError, match=r"study\.audit\.starts: unknown start 'bogus'"):
         start_settings(s, "bogus")
 
