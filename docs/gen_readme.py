@@ -40,7 +40,7 @@ def block_time() -> str:
         return (f"Time on 2 cores: the main job took **{N.text(CURRENT_RUN, 'total_min', 0)} min** from a fresh clone, "
                 f"the install included ({N.text(CURRENT_RUN, 'install_s', 0)} s of it; skiacl "
                 f"{N.resolve(CURRENT_RUN, 'skiacl_version')}, `{CURRENT_RUN}`: "
-                f"{N.resolve(CURRENT_RUN, 'conditions')}); the tests about 10 min (`bash .ci/run`, version 0.11.0).")
+                f"{N.resolve(CURRENT_RUN, 'conditions')}); the tests about 10 min (`bash .ci/run`, version 0.12.0).")
     if N.exists(STUDY_COST):
         est = N.estimate(STUDY_COST, "new.mean_cpu_per_landing_s", 24, 2, "reference_wall_s", "min")
         return (f"Time on 2 cores: **about {N.fmt(est, 0)} min** for the main job's study, estimated from "
