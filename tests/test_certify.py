@@ -98,6 +98,11 @@ def test_each_solutions_j2_error_is_stored_and_decides_the_tie():
     assert out.certification == Choice("branch", ["branch", "adaptive"])
     sols, _ = parse_certify(";".join(out.record.attempts))
     assert sols["branch"]["j2_error"] == 0.0002 and sols["adaptive"]["j2_error"] == 0.0002
+    # the start's entry carries its levels (the stand-in's own), the branch's does not (they are its level entries)
+    want = [{"j2": v.j2, "peak_acl_r": v.peak_acl[0], "peak_acl_l": v.peak_acl[1], "iterations": v.iterations}
+            for v in start.refinement.levels]
+    assert "levels" not in sols["branch"]
+    assert [{k: pytest.approx(x, rel=1e-5) for k, x in d.items()} for d in sols["adaptive"].get("levels", [])] == want
     assert certified_result(branch, {"adaptive": start}, T, mesh_error=False).certification.tie == []
 
 
@@ -159,6 +164,13 @@ def test_one_parser_reads_the_audit_and_the_certify_entries():
     assert list(sols["reference"]) == list(sols["branch"]) and sols["reference"]["peak_error_l"] == 0.25
     assert sols["reference"]["j2_error"] == 0.125
     assert parse_certify("warm_start:Solve_Succeeded") == ({}, None) and parse_audit("") == []
+    # a start's levels (lv, since 0.12.0) are read back level by level; the rest of its entry as before
+    lv = "certify_kinematic:converged:J2=0.5:acl=7/8:err=1/2:j2err=0.01:lv=0.6/9/10/30,0.55/7.5/8.5/12:it=42"
+    sols, _ = parse_certify(lv)
+    assert sols["kinematic"]["levels"] == [
+        {"j2": 0.6, "peak_acl_r": 9.0, "peak_acl_l": 10.0, "iterations": 30},
+        {"j2": 0.55, "peak_acl_r": 7.5, "peak_acl_l": 8.5, "iterations": 12}]
+    assert sols["kinematic"]["j2"] == 0.5 and sols["kinematic"]["iterations"] == 42
 
 
 def test_store_summary_and_bounds_of_a_certified_study(tmp_path):

@@ -31,9 +31,10 @@ the shards' solves do not depend on the threshold or on the certification settin
 variant that changes only those reuses them.
 
 Nothing is dropped: the landing's ``attempts`` keep its own path's entries, then one
-``certify_<name>:<status>:J2=..:acl=<r>/<l>:err=<r>/<l>:j2err=..:it=..`` entry per solution (the
-branch first, forces in N; ``j2err`` its J2 mesh error, absent from entries written before it was
-recorded), then ``certified:<name>`` (the solution reported) and, for a tie,
+``certify_<name>:<status>:J2=..:acl=<r>/<l>:err=<r>/<l>:j2err=..[:lv=..]:it=..`` entry per solution
+(the branch first, forces in N; ``j2err`` its J2 mesh error, absent from entries written before it
+was recorded; ``lv`` a start's levels, ``<J2>/<r>/<l>/<iterations>`` each, comma-separated, since
+0.12.0: the branch's levels are its own ``level<L>`` entries), then ``certified:<name>`` (the solution reported) and, for a tie,
 ``certify_tie:<name>,<name>``.
 """
 from __future__ import annotations
@@ -161,17 +162,23 @@ def j2_screen(branch: "Branch", envelopes, same_j2: float = SAME_J2):
     return rule
 
 
-def _entry(name: str, status: str, j2: float, peaks, errors, iterations: int, j2_error: float) -> str:
+def _entry(name: str, status: str, j2: float, peaks, errors, iterations: int, j2_error: float,
+           levels=()) -> str:
     r, l = (float(v) for v in peaks)
     er, el = (float(v) for v in errors)
+    lv = ",".join(f"{float(v.j2):.8g}/{float(v.peak_acl[0]):.6g}/{float(v.peak_acl[1]):.6g}/{int(v.iterations)}"
+                  for v in levels)
     return (f"certify_{name}:{status}:J2={float(j2):.10g}:acl={r:.8g}/{l:.8g}"
-            f":err={er:.6g}/{el:.6g}:j2err={float(j2_error):.6g}:it={int(iterations)}")
+            f":err={er:.6g}/{el:.6g}:j2err={float(j2_error):.6g}{f':lv={lv}' if lv else ''}:it={int(iterations)}")
 
 
 def entry(name: str, res) -> str:
-    """A start's solution's ``attempts`` entry (see the module docstring)."""
+    """A start's solution's ``attempts`` entry (see the module docstring), with each mesh level it
+    solved (``lv``: J2, peaks right/left in N and iterations per level, level 0 first; absent
+    without refinement), so that how the starts rank on each level can be measured from a run."""
     b = Branch.of(res)
-    return _entry(name, b.status, b.objective, b.peaks, b.errors, b.iterations, b.objective_error)
+    levels = res.refinement.levels if res.refinement is not None else ()
+    return _entry(name, b.status, b.objective, b.peaks, b.errors, b.iterations, b.objective_error, levels)
 
 
 @dataclass
