@@ -8,10 +8,10 @@ forces and the status of each, next to the study's own solution:
 * ``kinematic``: the warm start from OP_per(0)'s primal-dual solution with the kinematic guess's
   offsets, then the homotopy fallback;
 * ``reference``: OP_ref's trajectory with the kinematic guess, primal only, a cold IPOPT start;
+* ``adaptive``: the warm start from OP_per(0) with IPOPT's adaptive barrier (``mu_strategy: adaptive``).
 
-(the one that is the study's own path, ``ocp.warm_start_from`` without continuation or extra
-starts, is not repeated: :func:`repeats_main_path`);
-* ``adaptive``: the study's warm start with IPOPT's adaptive barrier (``mu_strategy: adaptive``).
+The one that is the study's own path (``ocp.warm_start_from`` without continuation or extra
+starts) is not repeated (:func:`repeats_main_path`).
 
 Each start's result is one entry of the landing's ``attempts``
 (``audit_<start>:<status>:J2=<J2>:acl=<right>/<left>:it=<iterations>``, forces in N), which

@@ -5,7 +5,8 @@ On [t1, T] (t1 = touchdown - 0.1 s of the reference) minimise J2
 posture(t1) = posture_ref(t1) + eps and posture(T) = posture_ref(T), the hip position at t1 as in
 the reference and (configurable) the velocities, the ski shape and the muscle states at t1 as in
 the reference. Posture = trunk angle and both legs' hip, knee, ankle angles. OP_per(0), the
-unperturbed landing, is every landing's warm start (:func:`solve_base`).
+unperturbed landing (:func:`solve_base`), is the warm start of the audit's and certification's
+kinematic and adaptive starts, and of every landing with ``warm_start_from: op_per_0``.
 """
 from __future__ import annotations
 
@@ -67,12 +68,12 @@ def solve_base(model: SkierModel, ref: ReferenceSolution, s: OcpSettings | None 
         tried.append({"options": over, "status": rec.status, "j2": float(rec.objective),
                       "iterations": int(rec.iterations), "wall_seconds": wall})
         if rec.ok and (best is None or rec.objective < best[1].objective):
-            best = (j, rec, sol, wall, cold.tr)
+            best = (j, rec, sol, wall)
     if best is None:
         raise RuntimeError(f"OP_per(0) (the unperturbed landing with OP_per's objective) did not converge from "
                            f"any of its {len(tried)} start(s): {[t['status'] for t in tried]}; "
                            f"use ocp.warm_start_from: reference")
-    j, rec, sol, wall, tr = best
+    j, rec, sol, wall = best
     if len(tried) > 1:
         log(f"OP_per(0): start {j} has the lowest J2 ({rec.objective:.6g}) of {len(tried)}")
     base = BaseSolution(rec.X, rec.U, sol["lam_x"], sol["lam_g"], rec.status, rec.return_status,
